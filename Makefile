@@ -8,12 +8,13 @@ PYTEST_ARGS ?=
 
 .PHONY: demo test setup system-deps bench clean
 
-# System packages (Debian/Ubuntu), installed only when missing: python3-venv, and a Java
-# runtime for the OWL reasoner (HermiT) of the knowledge base.
+# System packages (Debian/Ubuntu), installed only when missing: python3-venv, a Java
+# runtime for the OWL reasoner (HermiT) and SWI-Prolog for the rules (knowledge/, pyswip).
 system-deps:
 	@missing=""; \
 	$(PYTHON) -c "import venv, ensurepip" >/dev/null 2>&1 || missing="$$missing python3-venv python3-pip"; \
 	command -v java >/dev/null 2>&1 || missing="$$missing default-jre-headless"; \
+	command -v swipl >/dev/null 2>&1 || missing="$$missing swi-prolog-nox"; \
 	if [ -n "$$missing" ]; then \
 	  echo "installing$$missing (apt-get)"; \
 	  $(SUDO) apt-get update -q && $(SUDO) apt-get install -y --no-install-recommends $$missing; \

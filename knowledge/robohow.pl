@@ -1,0 +1,546 @@
+/*  robohow rules: feasibility, action sequences and task specs over the ontology's triples.
+
+    The facts are the knowledge base's inferred graph (ontology/kb.py: the asserted Turtle
+    files plus what HermiT derived), loaded with semweb.  The rules are a small surface in
+    the KnowRob / SRDL style:
+
+      has_capability(R, C)      the platform has the capability (asserted or inferred)
+      requires(X, C)            X (an action, behaviour, spec, capability, ...) needs C
+      uses(X, Y)                X uses Y (action -> template -> constraint -> behaviour ...)
+
+    feasible/4 asks, for every primitive action of a task, which capabilities the robot
+    lacks and which feature roles the object does not provide, and explains each as a
+    chain down to the missing component, behaviour, expression family or feature:
+
+      roll (dough on pr2): constraint press_down -> behaviour physical_interaction
+          -> needs PhysicalInteractionControl -> needs ForceSensingAtTool
+          -> pr2 has no ToolWrenchSensor
+
+    spec_json/4 binds the task's constraint templates to the object's features and writes
+    the task-language program (controller/language.py) as JSON, by the binding rules of
+    ontology/VOCABULARY.md ("From a template to a program").
+
+    Every public predicate that answers Python (knowledge/reasoner.py) writes JSON to a
+    string, so that pyswip only ever passes atoms in and one string out.
+*/
+:- module(robohow,
+          [ load_kb/1,                 % +File (N-Triples or Turtle)
+            robot/1, object/1, task/1,  % ?Name
+            has_capability/2,          % ?RobotIRI, ?CapabilityIRI
+            primitive_action/3,        % +ActivityIRI, -Name, -ActionIRI (in order)
+            action_verdict/5,          % +Task, +Object, +Robot, -Name, -Missing
+            feasible/4,                % +Task, +Object, +Robot, -Verdict
+            feasibility_json/4,        % +Task, +Object, +Robot, -JSONString
+            matrix_json/3,             % +Task, +Object, -JSONString (every robot)
+            actions_json/3,            % +Task, +Object, -JSONString
+            spec_json/3,               % +Task, +Object, -JSONString
+            names_json/2,              % +Kind (robot, object, task), -JSONString
+            program_feasibility_json/3 % +Robot, +LanguageNames, -JSONString
+          ]).
+:- use_module(library(semweb/rdf11)).
+:- use_module(library(semweb/turtle)).        % before rdf_load/2 of a .ttl file
+:- use_module(library(semweb/rdf_ntriples)).  % the reasoner cache is N-Triples
+:- use_module(library(http/json)).
+:- use_module(library(apply)).
+:- use_module(library(lists)).
+:- use_module(library(pairs)).
+
+:- rdf_register_prefix(rh, 'https://robohow.invalid/ontology#').
+:- rdf_meta kind_class(?, r), kind_of(r, ?), lit(r, r, -), comment_of(r, -).
+
+%!  load_kb(+File) is det.
+%   Replace the triple store's contents by File (format from the extension).
+load_kb(File) :-
+    rdf_reset_db,
+    (   file_name_extension(_, nt, File)
+    ->  rdf_load(File, [format(ntriples), silent(true)])
+    ;   rdf_load(File, [format(turtle), silent(true)])
+    ).
+
+% ------------------------------------------------------------------------------------------
+% names: the KB's individuals are rh:<name>; the command line uses <name>
+% ------------------------------------------------------------------------------------------
+iri(Name, IRI) :- rdf_global_id(rh:Name, IRI).
+
+name_of(IRI, Name) :-
+    (   rdf_global_id(rh:Local, IRI) -> Name = Local ; Name = IRI ).
+
+kind_class(robot,  rh:'Platform').
+kind_class(object, rh:'Object').
+kind_class(task,   rh:'Task').
+
+named(Kind, Name) :-
+    kind_class(Kind, Class),
+    rdf(I, rdf:type, Class),
+    rdf_is_iri(I),
+    name_of(I, Name).
+
+robot(Name)  :- named(robot, Name).
+object(Name) :- named(object, Name).
+task(Name)   :- named(task, Name).
+
+names_json(Kind, JSON) :-
+    findall(N, named(Kind, N), Ns0), sort(Ns0, Ns),
+    to_json(Ns, JSON).
+
+program_name(X, Name) :-
+    (   rdf(X, rh:programName, S^^_) -> atom_string(Name, S) ; name_of(X, Name) ).
+
+% ------------------------------------------------------------------------------------------
+% capabilities and requirements (the SRDL-like core)
+% ------------------------------------------------------------------------------------------
+has_capability(R, C) :- rdf(R, rh:hasCapability, C).
+requires(X, C)       :- rdf(X, rh:requiresCapability, C).
+uses(X, Y)           :- rdf(X, rh:uses, Y).
+capability(C)        :- rdf(C, rdf:type, rh:'Capability').
+
+%!  direct_requirement(+X, -C) is nondet.
+%   X needs C itself: not only through something X uses, nor through another of X's
+%   requirements (requiresCapability is transitive and inferred along rh:uses, so the
+%   graph holds every indirect need too; this is its transitive reduction).
+direct_requirement(X, C) :-
+    requires(X, C), C \== X,
+    \+ ( uses(X, U), requires(U, C) ),
+    \+ ( requires(X, M), M \== C, M \== X, requires(M, C) ).
+
+%!  need(+X, +C, -Path) is nondet.
+%   Path is a chain of used things from X to one that directly requires C.  The
+%   requirements are inferred along rh:uses, so only things that require C are entered.
+need(X, C, [X]) :- direct_requirement(X, C).
+need(X, C, [X|Path]) :- uses(X, Y), requires(Y, C), need(Y, C, Path).
+
+%!  lacking(+Robot, +Cap, -Why) is nondet.
+%   Robot does not have Cap, for the reason Why: a list of steps ending in what is missing.
+%   One solution per independent reason (each missing prerequisite or component); an
+%   either-or capability gives one reason, none_of(Branches), with the reasons of each
+%   alternative (Branches = [Alternative-Whys, ...]).
+lacking(R, C, Why) :-
+    \+ has_capability(R, C),
+    findall(A, rdf(C, rh:alternativeCapability, A), Alts),
+    (   Alts \== []
+    ->  findall(A-Whys, ( member(A, Alts), findall(W, lacking(R, A, W), Whys) ), Branches),
+        Why = [none_of(Branches)]
+    ;   findall(W, lacking_reason(R, C, W), Ws),
+        (   Ws == [] -> Why = [not_derived(R, C)] ; member(Why, Ws) )
+    ).
+
+lacking_reason(R, C, [needs(P)|Sub]) :-
+    direct_requirement(C, P), capability(P), lacking(R, P, Sub).
+lacking_reason(R, C, [no_component(R, K)]) :-
+    rdf(C, rh:providedByComponent, K),
+    \+ ( rdf(R, rh:hasComponent, X), rdf(X, rdf:type, K) ).
+lacking_reason(R, C, [framework_lacks(F, B)]) :-
+    rdf(C, rh:forBehaviour, B),
+    rdf(R, rh:controlFramework, F),
+    \+ rdf(F, rh:implementsBehaviour, B).
+lacking_reason(R, C, [framework_lacks(F, C)]) :-
+    rdf(C, rdf:type, rh:'ExpressionCapability'),
+    rdf(R, rh:controlFramework, F),
+    \+ rdf(F, rh:providesCapability, C).
+lacking_reason(R, C, [no_control_framework(R)]) :-
+    ( rdf(C, rh:forBehaviour, _) ; rdf(C, rdf:type, rh:'ExpressionCapability') ),
+    \+ rdf(R, rh:controlFramework, _).
+
+% ------------------------------------------------------------------------------------------
+% actions and feature roles
+% ------------------------------------------------------------------------------------------
+ordered_action(Activity, A) :-
+    findall(I-A0, ( rdf(Activity, rh:hasAction, A0), rdf(A0, rh:actionIndex, I^^_) ), Pairs),
+    keysort(Pairs, Sorted),
+    member(_-A, Sorted).
+
+%!  primitive_action(+Activity, -Name, -Action) is nondet.
+%   The activity's primitive actions in order; a composite action contributes the actions
+%   of the activity it performs, named <composite>_<action>.
+primitive_action(Activity, Name, Action) :-
+    ordered_action(Activity, A0),
+    program_name(A0, N0),
+    (   rdf(A0, rh:performs, Sub)
+    ->  primitive_action(Sub, N1, Action),
+        atomic_list_concat([N0, '_', N1], Name)
+    ;   Action = A0, Name = N0
+    ).
+
+%!  bound_objects(+Task, +Object, -Objects) is det.
+%   The objects whose features the task's roles bind: the object acted on, then the
+%   task's other objects (the rolling pin and the table of roll_dough).
+bound_objects(T, O, [O|Others]) :-
+    findall(X, rdf(T, rh:usesObject, X), Others).
+
+feature_playing(Objects, Role, F) :-
+    member(O, Objects), rdf(O, rh:hasFeature, F), rdf(F, rh:hasRole, Role).
+
+%!  role_path(+X, +Role, -Path) is nondet.
+%   Path of used things from X to a primitive spec that binds Role (entering only what
+%   requires the role: rh:requiresRole is inferred along rh:uses).
+role_path(X, Role, [X]) :- rdf(X, rh:bindsRole, Role).
+role_path(X, Role, [X|Path]) :- uses(X, Y), rdf(Y, rh:requiresRole, Role), role_path(Y, Role, Path).
+
+% ------------------------------------------------------------------------------------------
+% feasibility
+% ------------------------------------------------------------------------------------------
+%!  action_verdict(+Task, +Object, +Robot, -Name, -Missing) is nondet.
+%   For every primitive action of Task (IRIs), Missing lists the explanation chains of
+%   what Robot lacks for it and what Object does not provide.  A chain is a list:
+%   uses(Path) (the used things, from the action down), then needs(C), then the steps
+%   of lacking/3, or no_feature(Object, Role).
+action_verdict(T, O, R, Name, Missing) :-
+    primitive_action(T, Name, A),
+    findall(Len-Chain, missing_chain(T, O, R, A, Len, Chain), LCs),
+    shortest_per_end(LCs, Missing).
+
+missing_chain(_T, _O, R, A, Len, [uses(Path), needs(C)|Why]) :-
+    lacking_requirement(A, R, C),
+    need(A, C, Path),
+    lacking(R, C, Why),
+    length(Path, Len).
+missing_chain(T, O, _R, A, Len, [uses(Path), no_feature(O, Role)]) :-
+    unbound_role(T, O, A, Role),
+    role_path(A, Role, Path),
+    length(Path, Len).
+
+%   the capabilities X needs (directly or not) that the robot does not have
+lacking_requirement(X, R, C) :- requires(X, C), \+ has_capability(R, C).
+
+unbound_role(T, O, A, Role) :-
+    rdf(A, rh:requiresRole, Role), rdf(Role, rdf:type, rh:'FeatureRole'),
+    bound_objects(T, O, Objects),
+    \+ feature_playing(Objects, Role, _).
+
+%   The same missing need is reached along many paths (every constraint that uses the
+%   behaviour): keep the shortest path for each distinct end of chain, in first-found order.
+shortest_per_end(LCs, Chains) :-
+    findall(End-(Len-Chain), ( member(Len-Chain, LCs), chain_end(Chain, End) ), Keyed),
+    firsts(Keyed, Ends),
+    findall(Chain,
+            ( member(End, Ends),
+              aggregate_all(min(L, C), member(End-(L-C), Keyed), min(_, Chain)) ),
+            Chains).
+
+chain_end([uses(_)|Rest], Rest).
+
+firsts(Keyed, Ends) :- pairs_keys(Keyed, Ks), list_to_set(Ks, Ends).
+
+%!  platform_missing(+Robot, -Chain) is nondet.
+%   What the platform itself needs whatever it does (a legged robot needs Balance).
+platform_missing(R, [needs(C)|Why]) :-
+    direct_requirement(R, C),
+    \+ has_capability(R, C),
+    lacking(R, C, Why).
+
+%!  feasible(+Task, +Object, +Robot, -Verdict) is det.
+%   Verdict = verdict(Feasible, PlatformChains, [action(Name, Missing), ...]).
+feasible(T, O, R, verdict(Feasible, Platform, Actions)) :-
+    findall(C, platform_missing(R, C), Platform),
+    findall(action(N, M), action_verdict(T, O, R, N, M), Actions),
+    (   Platform == [], forall(member(action(_, M), Actions), M == [])
+    ->  Feasible = true ; Feasible = false ).
+
+% ------------------------------------------------------------------------------------------
+% JSON answers for Python
+% ------------------------------------------------------------------------------------------
+to_json(Term, String) :-
+    with_output_to(string(String), json_write(current_output, Term, [width(0)])).
+
+args_iris(TaskN, ObjN, T, O) :-
+    iri(TaskN, T),
+    (   ObjN == '' -> rdf(T, rh:defaultObject, O) ; iri(ObjN, O) ).
+
+feasibility_json(TaskN, ObjN, RobotN, JSON) :-
+    args_iris(TaskN, ObjN, T, O), iri(RobotN, R),
+    verdict_json(T, O, R, J),
+    to_json(J, JSON).
+
+verdict_json(T, O, R, json([task=TN, object=ON, robot=RN, feasible = @(F),
+                            platform=PJ, actions=AJ])) :-
+    name_of(T, TN), name_of(O, ON), name_of(R, RN),
+    feasible(T, O, R, verdict(F, Platform, Actions)),
+    maplist(chain_json, Platform, PJ),
+    maplist(action_json, Actions, AJ).
+
+action_json(action(N, Missing), json([name=N, feasible = @(F), missing=MJ])) :-
+    ( Missing == [] -> F = true ; F = false ),
+    maplist(chain_json, Missing, MJ).
+
+chain_json(Chain, Steps) :- foldl(step_json, Chain, Steps, []) -> true ; Steps = [].
+
+% a chain step becomes one or more JSON step objects (a uses path becomes one per node)
+step_json(uses(Path), Out, Tail) :- !,
+    foldl(node_json, Path, Out, Tail).
+step_json(needs(C), [json([step=needs, capability=CN])|T], T) :- name_of(C, CN).
+step_json(none_of(Branches), [json([step=none_of, branches=BJ])|T], T) :-
+    maplist(branch_json, Branches, BJ).
+step_json(no_component(R, K), [json([step=no_component, robot=RN, component=KN, comment=Cm])|T], T) :-
+    name_of(R, RN), name_of(K, KN), comment_of(K, Cm).
+step_json(framework_lacks(F, X), [json([step=framework_lacks, framework=FN, lacks=XN])|T], T) :-
+    name_of(F, FN), name_of(X, XN).
+step_json(no_control_framework(R), [json([step=no_control_framework, robot=RN])|T], T) :-
+    name_of(R, RN).
+step_json(no_feature(O, Role), [json([step=no_feature, object=ON, role=RoN, comment=Cm])|T], T) :-
+    name_of(O, ON), name_of(Role, RoN), comment_of(Role, Cm).
+step_json(not_derived(R, C), [json([step=not_derived, robot=RN, capability=CN])|T], T) :-
+    name_of(R, RN), name_of(C, CN).
+
+branch_json(A-Whys, json([capability=AN, reasons=RJ])) :-
+    name_of(A, AN), maplist(chain_json, Whys, RJ).
+
+node_json(X, [json([step=uses, kind=K, name=N])|T], T) :-
+    node_kind(X, K), program_name(X, N).
+
+comment_of(X, C) :-
+    (   rdf(X, rdfs:comment, S^^_) -> C = S
+    ;   rdf(X, rdfs:comment, S@_) -> C = S
+    ;   C = "" ).
+
+%   the most telling class of a used thing, for the explanation (first match)
+node_kind(X, K) :- kind_of(Class, K), rdf(X, rdf:type, Class), !.
+node_kind(_, thing).
+
+kind_of(rh:'Action', action).
+kind_of(rh:'Platform', platform).
+kind_of(rh:'ConstraintTemplate', template).
+kind_of(rh:'ConstraintSpec', constraint).
+kind_of(rh:'MonitorSpec', monitor).
+kind_of(rh:'ExpressionSpec', expression).
+kind_of(rh:'PrimitiveSpec', primitive).
+kind_of(rh:'Behaviour', behaviour).
+kind_of(rh:'ExpressionType', expression_type).
+kind_of(rh:'Role', role).
+kind_of(rh:'MonitoredVariable', variable).
+kind_of(rh:'ExternalVariable', external_variable).
+kind_of(rh:'Activity', activity).
+
+matrix_json(TaskN, ObjN, JSON) :-
+    args_iris(TaskN, ObjN, T, O),
+    findall(R, ( named(robot, RN), iri(RN, R) ), Rs0), sort(Rs0, Rs),
+    maplist(verdict_json(T, O), Rs, Vs),
+    to_json(Vs, JSON).
+
+actions_json(TaskN, ObjN, JSON) :-
+    args_iris(TaskN, ObjN, T, O),
+    name_of(T, TN), name_of(O, ON),
+    findall(json([name=N, action=AN, requires=Caps, roles=Roles, bound=Bound]),
+            ( primitive_action(T, N, A), name_of(A, AN),
+              findall(CN, ( requires(A, C), name_of(C, CN) ), Caps0), sort(Caps0, Caps),
+              findall(RoN, ( rdf(A, rh:requiresRole, Ro), name_of(Ro, RoN) ), Ro0), sort(Ro0, Roles),
+              action_bindings(T, O, A, Bound) ),
+            Actions),
+    to_json(json([task=TN, object=ON, actions=Actions]), JSON).
+
+action_bindings(T, O, A, Bound) :-
+    bound_objects(T, O, Objects),
+    findall(json([role=RN, feature=FN, frame=Frame]),
+            ( rdf(A, rh:requiresRole, Role), rdf(Role, rdf:type, rh:'FeatureRole'),
+              feature_playing(Objects, Role, F), name_of(Role, RN), name_of(F, FN),
+              feature_frame(F, Frame) ),
+            Bound0),
+    sort(Bound0, Bound).
+
+% ------------------------------------------------------------------------------------------
+% spec emission: templates bound to an object -> task-language program (JSON)
+% ------------------------------------------------------------------------------------------
+lit(X, P, V) :- rdf(X, P, V^^_).
+
+lang_name(X, N) :- rdf(X, rh:languageName, S^^_), atom_string(N, S).
+
+optional_pairs(X, Keys, Pairs) :-
+    findall(K=V, ( member(K, Keys), iri(K, P), lit(X, P, V) ), Pairs).
+
+order_key(X, K-N) :-
+    ( rdf(X, rh:order, K^^_) -> true ; K = 0 ),
+    program_name(X, N).
+
+sorted_by_order(Xs, Sorted) :-
+    map_list_to_pairs(order_key, Xs, Keyed), keysort(Keyed, S), pairs_values(S, Sorted).
+
+%!  feature_frame(+Feature, -Frame) is det.
+%   The program frame of a feature: <object scene name>/<link name>.
+feature_frame(F, Frame) :-
+    rdf(O, rh:hasFeature, F), rdf(O, rh:sceneName, Scene^^_),
+    rdf(F, rh:locatedIn, L), rdf(L, rh:linkName, Link^^_),
+    atomic_list_concat([Scene, '/', Link], Frame).
+
+coord(X, P, V) :- ( iri(P, PI), rdf(X, PI, V^^_) -> true ; V = none ).
+zero_if_none(none, 0.0) :- !.
+zero_if_none(V, V).
+
+%!  entity(+Objects, +Primitive, -Frame, -EntityJSON) is det.
+%   The rules of VOCABULARY.md: a robot-frame or world role takes the primitive's own
+%   coordinates; a feature role takes the feature's, offset by the primitive's
+%   coordinates when it gives some (then its direction is the primitive's), with the
+%   direction reversed when rh:reversed is true.
+entity(Objects, Prim, Frame, Entity) :-
+    rdf(Prim, rh:entityType, ET), lang_name(ET, Type),
+    rdf(Prim, rh:bindsRole, Role),
+    maplist(coord(Prim), [x, y, z], XYZ), maplist(coord(Prim), [dx, dy, dz], DXYZ),
+    (   rdf(Role, rdf:type, rh:'FeatureRole')
+    ->  once(feature_playing(Objects, Role, F)),
+        feature_frame(F, Frame),
+        maplist(coord(F), [x, y, z], A0), maplist(zero_if_none, A0, Anchor),
+        (   gives_coordinates(XYZ, DXYZ)
+        ->  maplist(zero_if_none, XYZ, Offset), maplist(plus_float, Anchor, Offset, Origin),
+            Direction = DXYZ
+        ;   Origin = Anchor,
+            maplist(coord(F), [dx, dy, dz], D0),
+            (   lit(Prim, rh:reversed, true) -> maplist(negate, D0, Direction) ; Direction = D0 )
+        )
+    ;   lang_name(Role, Frame), Origin = XYZ, Direction = DXYZ
+    ),
+    entity_json(Type, Origin, Direction, Entity).
+
+gives_coordinates(XYZ, DXYZ) :- member(V, XYZ), V \== none, ! ; member(V, DXYZ), V \== none, !.
+plus_float(A, B, C) :- C is A + B.
+negate(A, B) :- ( A =:= 0 -> B = 0.0 ; B is -A ).  % no -0.0 in the program
+
+entity_json(point, [X, Y, Z], _, json([type=point, x=X, y=Y, z=Z])) :- !.
+entity_json(versor, _, [X, Y, Z], json([type=versor, x=X, y=Y, z=Z])) :- !.
+entity_json(line, O, D, json([type=line, origin=O, direction=D])) :- !.
+entity_json(Type, O, D, json([type=Type, origin=O, normal=D])).
+
+%!  expression_entry(+Objects, +Expr, -ExprEntry, -PrimitiveEntries) is det.
+expression_entry(_, E, Name-json([type=joint, joint=Sel]), []) :-
+    rdf(E, rh:expressionType, rh:joint_value), !,
+    program_name(E, Name), lit(E, rh:jointSelector, Sel).
+expression_entry(Objects, E, Name-json([type=Type, p1=N1, p2=N2]), [N1-P1, N2-P2]) :-
+    program_name(E, Name),
+    rdf(E, rh:expressionType, ET), lang_name(ET, Type),
+    rdf(E, rh:p1, Pr1), rdf(E, rh:p2, Pr2),
+    program_name(Pr1, N1), program_name(Pr2, N2),
+    entity(Objects, Pr1, F1, En1), entity(Objects, Pr2, F2, En2),
+    P1 = json([object_frame=F1, entity=En1]),
+    P2 = json([object_frame=F2, entity=En2]).
+
+constraint_entry(C, Name-json([expression=EN, behaviour=BN|Rest]), E) :-
+    program_name(C, Name),
+    rdf(C, rh:onExpression, E), program_name(E, EN),
+    rdf(C, rh:behaviour, B), lang_name(B, BN),
+    optional_pairs(C, [target, velocity, force, lower, upper, specification, weight], Opt),
+    (   rdf(C, rh:trajectory, Tr)
+    ->  lit(Tr, rh:maxVelocity, MV), lit(Tr, rh:maxAcceleration, MA),
+        append(Opt, [trajectory=json([type=trapezoidal, max_velocity=MV, max_acceleration=MA])], Rest)
+    ;   Rest = Opt
+    ).
+
+monitor_entry(Scene, M, Name-json([event=Ev, comparison=Cmp|Rest]), Exprs) :-
+    program_name(M, Name),
+    lit(M, rh:event, Ev),
+    rdf(M, rh:comparison, CI), lang_name(CI, Cmp),
+    (   rdf(M, rdf:type, rh:'ExpressionMonitorSpec')
+    ->  rdf(M, rh:onExpression, E), program_name(E, EN),
+        rdf(M, rh:variable, VI), lang_name(VI, Var),
+        Kind = [type=expression, expression=EN, variable=Var], Exprs = [E]
+    ;   rdf(M, rh:externalVariable, XI), lang_name(XI, Pattern),
+        atomic_list_concat(Parts, '{object}', Pattern), atomic_list_concat(Parts, Scene, Var),
+        Kind = [type=external, variable=Var], Exprs = []
+    ),
+    optional_pairs(M, [lower, upper, value, tolerance], Bounds),
+    append(Kind, Bounds, Rest).
+
+outcome_target(Outcome, Next, To) :-
+    rdf_global_id(rh:Local, Outcome), outcome_local(Local, Next, To).
+outcome_local(proceed, Next, Next).
+outcome_local(fail, _, failure).
+outcome_local(finish, _, success).
+
+%!  spec_program(+Task, +Object, -ProgramJSON) is det.
+spec_program(T, O, json([robohow=1, name=TN, description=Desc,
+                         primitives=json(Prims), expressions=json(Exprs),
+                         constraints=json(Cons), monitors=json(Mons),
+                         tasks=json(Tasks), states=json(States),
+                         initial='S.1', success=[success], failure=[failure]])) :-
+    program_name(T, TN),
+    ( lit(T, rh:description, Desc) -> true ; Desc = "" ),
+    rdf(O, rh:sceneName, Scene0^^_), atom_string(Scene, Scene0),
+    bound_objects(T, O, Objects),
+    findall(N-A, primitive_action(T, N, A), Steps),
+    length(Steps, NSteps),
+    ( rdf(T, rh:repeatUntil, Repeat) -> true ; Repeat = none ),
+    findall(step(I, N, A), nth1(I, Steps, N-A), Indexed),
+    foldl(step_entries(Scene, NSteps, Repeat), Indexed,
+          acc([], [], [], [], []), acc(ExprNodes, ConsL, MonsL, TasksL, StatesL)),
+    list_to_set(ExprNodes, ExprSet),
+    foldl(add_expression(Objects), ExprSet, []-[], ExprPairs-PrimPairs),
+    unique_entries(PrimPairs, Prims),
+    unique_entries(ExprPairs, Exprs),
+    unique_entries(ConsL, Cons),
+    unique_entries(MonsL, Mons),
+    reverse(TasksL, Tasks), reverse(StatesL, States).
+
+add_expression(Objects, E, Es0-Ps0, Es-Ps) :-
+    expression_entry(Objects, E, EE, PEs), append(Es0, [EE], Es), append(Ps0, PEs, Ps).
+
+%   entries in first-seen order; one key twice with different values is an error of the KB
+unique_entries(Pairs, Entries) :- dedup_pairs(Pairs, [], Entries).
+
+dedup_pairs([], _, []).
+dedup_pairs([K-V|Ps], Seen, Out) :-
+    (   memberchk(K-V0, Seen)
+    ->  (   V0 == V -> Out = Rest
+        ;   throw(error(kb_conflict(K, V0, V), _)) )
+    ;   Out = [K=V|Rest]
+    ),
+    dedup_pairs(Ps, [K-V|Seen], Rest).
+
+step_entries(Scene, NSteps, Repeat, step(I, TaskName, A),
+             acc(E0, C0, M0, T0, S0), acc(E, C, M, [TaskName=TaskJ|T0], [StateName=StateJ|S0])) :-
+    rdf(A, rh:hasTemplate, Tpl),
+    findall(X, rdf(Tpl, rh:hasConstraint, X), Cs0), sorted_by_order(Cs0, Cs),
+    findall(X, rdf(Tpl, rh:hasMonitor, X), Ms0), sorted_by_order(Ms0, Ms1),
+    ( Repeat \== none, I =:= 1 -> append(Ms1, [Repeat], Ms) ; Ms = Ms1 ),
+    maplist(constraint_entry, Cs, CEs, CExprs),
+    maplist(monitor_entry(Scene), Ms, MEs, MExprLists),
+    findall(X, rdf(Tpl, rh:tracesExpression, X), Traced),
+    append([CExprs, Traced|MExprLists], StepExprs),
+    append(E0, StepExprs, E),
+    append(C0, CEs, C), append(M0, MEs, M),
+    % the levels of the task, safety > primary > auxiliary (empty ones left out but primary)
+    findall(Lv=Names,
+            ( member(Lv, [safety, primary, auxiliary]),
+              findall(CN, ( member(X, Cs), rdf(X, rh:level, LI), lang_name(LI, Lv), program_name(X, CN) ), Names),
+              ( Names \== [] -> true ; Lv == primary ) ),
+            Levels),
+    pairs_keys(MEs, MonNames),
+    append(Levels, [monitors=MonNames], TaskFields), TaskJ = json(TaskFields),
+    % the state: next state on proceed, failure on fail, success on finish
+    format(atom(StateName), 'S.~d', [I]),
+    (   I < NSteps -> I1 is I + 1, format(atom(Next), 'S.~d', [I1])
+    ;   Repeat \== none -> Next = 'S.1'
+    ;   Next = success ),
+    findall(Ev=To,
+            ( member(X, Ms), lit(X, rh:event, Ev), rdf(X, rh:outcome, Out),
+              outcome_target(Out, Next, To) ),
+            Transitions),
+    lit(A, rh:timeout, Timeout),
+    StateJ = json([task=TaskName, timeout=Timeout, transitions=json(Transitions)]).
+
+spec_json(TaskN, ObjN, JSON) :-
+    args_iris(TaskN, ObjN, T, O),
+    spec_program(T, O, P),
+    to_json(P, JSON).
+
+% ------------------------------------------------------------------------------------------
+% a hand-written program on a platform: what its behaviours, expressions, variables and
+% robot frames (by their task-language names) need
+% ------------------------------------------------------------------------------------------
+%!  program_feasibility_json(+Robot, +LanguageNames, -JSON) is det.
+%   LanguageNames are the task-language names a program uses ("physical_interaction",
+%   "line_point_distance", "FORCE", "robot/grip_force", "robot/tool", ...); names the KB
+%   does not know are listed under "unknown" (the program validator has already accepted
+%   them, so they need nothing the KB describes).
+program_feasibility_json(RobotN, Names, JSON) :-
+    iri(RobotN, R),
+    findall(N, ( member(N0, Names), atom_string(N, N0), \+ language_thing(N, _) ), Unknown),
+    findall(Len-Chain,
+            ( member(N0, Names), atom_string(N, N0), language_thing(N, X),
+              lacking_requirement(X, R, C), need(X, C, Path), lacking(R, C, Why),
+              length(Path, Len), Chain = [uses(Path), needs(C)|Why] ),
+            LCs),
+    shortest_per_end(LCs, Missing),
+    findall(C, platform_missing(R, C), Platform),
+    (   Missing == [], Platform == [] -> F = true ; F = false ),
+    maplist(chain_json, Missing, MJ), maplist(chain_json, Platform, PJ),
+    to_json(json([robot=RobotN, feasible = @(F), platform=PJ,
+                  actions=[json([name=program, feasible = @(F), missing=MJ])],
+                  unknown=Unknown]), JSON).
+
+language_thing(N, X) :- atom_string(N, S), rdf(X, rh:languageName, S^^_).
