@@ -46,11 +46,16 @@
 :- use_module(library(pairs)).
 
 :- rdf_register_prefix(rh, 'https://robohow.invalid/ontology#').
-:- rdf_meta kind_class(?, r), kind_of(r, ?), lit(r, r, -), comment_of(r, -).
+:- rdf_meta triple(r, r, r), kind_class(?, r), kind_of(r, ?), lit(r, r, -), comment_of(r, -).
+
+%   resource-to-resource triples straight from rdf_db (rdf11's rdf/3 converts every object
+%   for literals, which these lookups never need; it was half of a query's time)
+triple(S, P, O) :- rdf_db:rdf(S, P, O).
 
 %!  load_kb(+File) is det.
 %   Replace the triple store's contents by File (format from the extension).
 load_kb(File) :-
+    abolish_all_tables,
     rdf_reset_db,
     (   file_name_extension(_, nt, File)
     ->  rdf_load(File, [format(ntriples), silent(true)])
@@ -71,7 +76,7 @@ kind_class(task,   rh:'Task').
 
 named(Kind, Name) :-
     kind_class(Kind, Class),
-    rdf(I, rdf:type, Class),
+    triple(I, rdf:type, Class),
     rdf_is_iri(I),
     name_of(I, Name).
 
@@ -89,10 +94,14 @@ program_name(X, Name) :-
 % ------------------------------------------------------------------------------------------
 % capabilities and requirements (the SRDL-like core)
 % ------------------------------------------------------------------------------------------
-has_capability(R, C) :- rdf(R, rh:hasCapability, C).
-requires(X, C)       :- rdf(X, rh:requiresCapability, C).
-uses(X, Y)           :- rdf(X, rh:uses, Y).
-capability(C)        :- rdf(C, rdf:type, rh:'Capability').
+has_capability(R, C) :- triple(R, rh:hasCapability, C).
+requires(X, C)       :- triple(X, rh:requiresCapability, C).
+uses(X, Y)           :- triple(X, rh:uses, Y).
+capability(C)        :- triple(C, rdf:type, rh:'Capability').
+
+%   What follows from the knowledge base alone (not from a query) is tabled: computed once
+%   per loaded knowledge base (load_kb/1 abolishes the tables), shared by every query.
+:- table direct_requirement/2, need/3, lacking/3, role_path/3.
 
 %!  direct_requirement(+X, -C) is nondet.
 %   X needs C itself: not only through something X uses, nor through another of X's
@@ -116,7 +125,7 @@ need(X, C, [X|Path]) :- uses(X, Y), requires(Y, C), need(Y, C, Path).
 %   alternative (Branches = [Alternative-Whys, ...]).
 lacking(R, C, Why) :-
     \+ has_capability(R, C),
-    findall(A, rdf(C, rh:alternativeCapability, A), Alts),
+    findall(A, triple(C, rh:alternativeCapability, A), Alts),
     (   Alts \== []
     ->  findall(A-Whys, ( member(A, Alts), findall(W, lacking(R, A, W), Whys) ), Branches),
         Why = [none_of(Branches)]
@@ -127,25 +136,25 @@ lacking(R, C, Why) :-
 lacking_reason(R, C, [needs(P)|Sub]) :-
     direct_requirement(C, P), capability(P), lacking(R, P, Sub).
 lacking_reason(R, C, [no_component(R, K)]) :-
-    rdf(C, rh:providedByComponent, K),
-    \+ ( rdf(R, rh:hasComponent, X), rdf(X, rdf:type, K) ).
+    triple(C, rh:providedByComponent, K),
+    \+ ( triple(R, rh:hasComponent, X), triple(X, rdf:type, K) ).
 lacking_reason(R, C, [framework_lacks(F, B)]) :-
-    rdf(C, rh:forBehaviour, B),
-    rdf(R, rh:controlFramework, F),
-    \+ rdf(F, rh:implementsBehaviour, B).
+    triple(C, rh:forBehaviour, B),
+    triple(R, rh:controlFramework, F),
+    \+ triple(F, rh:implementsBehaviour, B).
 lacking_reason(R, C, [framework_lacks(F, C)]) :-
-    rdf(C, rdf:type, rh:'ExpressionCapability'),
-    rdf(R, rh:controlFramework, F),
-    \+ rdf(F, rh:providesCapability, C).
+    triple(C, rdf:type, rh:'ExpressionCapability'),
+    triple(R, rh:controlFramework, F),
+    \+ triple(F, rh:providesCapability, C).
 lacking_reason(R, C, [no_control_framework(R)]) :-
-    ( rdf(C, rh:forBehaviour, _) ; rdf(C, rdf:type, rh:'ExpressionCapability') ),
-    \+ rdf(R, rh:controlFramework, _).
+    ( triple(C, rh:forBehaviour, _) ; triple(C, rdf:type, rh:'ExpressionCapability') ),
+    \+ triple(R, rh:controlFramework, _).
 
 % ------------------------------------------------------------------------------------------
 % actions and feature roles
 % ------------------------------------------------------------------------------------------
 ordered_action(Activity, A) :-
-    findall(I-A0, ( rdf(Activity, rh:hasAction, A0), rdf(A0, rh:actionIndex, I^^_) ), Pairs),
+    findall(I-A0, ( triple(Activity, rh:hasAction, A0), rdf(A0, rh:actionIndex, I^^_) ), Pairs),
     keysort(Pairs, Sorted),
     member(_-A, Sorted).
 
@@ -155,7 +164,7 @@ ordered_action(Activity, A) :-
 primitive_action(Activity, Name, Action) :-
     ordered_action(Activity, A0),
     program_name(A0, N0),
-    (   rdf(A0, rh:performs, Sub)
+    (   triple(A0, rh:performs, Sub)
     ->  primitive_action(Sub, N1, Action),
         atomic_list_concat([N0, '_', N1], Name)
     ;   Action = A0, Name = N0
@@ -165,16 +174,16 @@ primitive_action(Activity, Name, Action) :-
 %   The objects whose features the task's roles bind: the object acted on, then the
 %   task's other objects (the rolling pin and the table of roll_dough).
 bound_objects(T, O, [O|Others]) :-
-    findall(X, rdf(T, rh:usesObject, X), Others).
+    findall(X, triple(T, rh:usesObject, X), Others).
 
 feature_playing(Objects, Role, F) :-
-    member(O, Objects), rdf(O, rh:hasFeature, F), rdf(F, rh:hasRole, Role).
+    member(O, Objects), triple(O, rh:hasFeature, F), triple(F, rh:hasRole, Role).
 
 %!  role_path(+X, +Role, -Path) is nondet.
 %   Path of used things from X to a primitive spec that binds Role (entering only what
 %   requires the role: rh:requiresRole is inferred along rh:uses).
-role_path(X, Role, [X]) :- rdf(X, rh:bindsRole, Role).
-role_path(X, Role, [X|Path]) :- uses(X, Y), rdf(Y, rh:requiresRole, Role), role_path(Y, Role, Path).
+role_path(X, Role, [X]) :- triple(X, rh:bindsRole, Role).
+role_path(X, Role, [X|Path]) :- uses(X, Y), triple(Y, rh:requiresRole, Role), role_path(Y, Role, Path).
 
 % ------------------------------------------------------------------------------------------
 % feasibility
@@ -203,8 +212,8 @@ missing_chain(T, O, _R, A, Len, [uses(Path), no_feature(O, Role)]) :-
 lacking_requirement(X, R, C) :- requires(X, C), \+ has_capability(R, C).
 
 unbound_role(T, O, A, Role) :-
-    rdf(A, rh:requiresRole, Role), rdf(Role, rdf:type, rh:'FeatureRole'),
     bound_objects(T, O, Objects),
+    triple(A, rh:requiresRole, Role), triple(Role, rdf:type, rh:'FeatureRole'),
     \+ feature_playing(Objects, Role, _).
 
 %   The same missing need is reached along many paths (every constraint that uses the
@@ -214,7 +223,8 @@ shortest_per_end(LCs, Chains) :-
     firsts(Keyed, Ends),
     findall(Chain,
             ( member(End, Ends),
-              aggregate_all(min(L, C), member(End-(L-C), Keyed), min(_, Chain)) ),
+              aggregate_all(min(L), member(End-(L-_), Keyed), Min),
+              once(member(End-(Min-Chain), Keyed)) ),
             Chains).
 
 chain_end([uses(_)|Rest], Rest).
@@ -239,12 +249,29 @@ feasible(T, O, R, verdict(Feasible, Platform, Actions)) :-
 % ------------------------------------------------------------------------------------------
 % JSON answers for Python
 % ------------------------------------------------------------------------------------------
-to_json(Term, String) :-
-    with_output_to(string(String), json_write(current_output, Term, [width(0)])).
+%   The answers are json/1 terms (json([Key=Value, ...]), lists, atoms and strings, numbers,
+%   @(true) and @(false)), written compactly here: library(http/json)'s pretty-printing
+%   writer took half of a feasibility query's time.
+to_json(Term, String) :- with_output_to(string(String), emit(Term)).
+
+emit(json(Pairs)) :- !, put_char('{'), emit_pairs(Pairs), put_char('}').
+emit(@(Constant)) :- !, write(Constant).
+emit(List) :- is_list(List), !, put_char('['), emit_items(List), put_char(']').
+emit(N) :- number(N), !, write(N).
+emit(Text) :- emit_string(Text).
+
+emit_pairs([]).
+emit_pairs([K=V|T]) :- emit_string(K), put_char(':'), emit(V), ( T == [] -> true ; put_char(','), emit_pairs(T) ).
+
+emit_items([]).
+emit_items([X|T]) :- emit(X), ( T == [] -> true ; put_char(','), emit_items(T) ).
+
+%   json_write_string/2 is library(http/json)'s own string writer (in C; escapes as JSON)
+emit_string(Text) :- current_output(Out), json:json_write_string(Out, Text).
 
 args_iris(TaskN, ObjN, T, O) :-
     iri(TaskN, T),
-    (   ObjN == '' -> rdf(T, rh:defaultObject, O) ; iri(ObjN, O) ).
+    (   ObjN == '' -> triple(T, rh:defaultObject, O) ; iri(ObjN, O) ).
 
 feasibility_json(TaskN, ObjN, RobotN, JSON) :-
     args_iris(TaskN, ObjN, T, O), iri(RobotN, R),
@@ -293,7 +320,7 @@ comment_of(X, C) :-
     ;   C = "" ).
 
 %   the most telling class of a used thing, for the explanation (first match)
-node_kind(X, K) :- kind_of(Class, K), rdf(X, rdf:type, Class), !.
+node_kind(X, K) :- kind_of(Class, K), triple(X, rdf:type, Class), !.
 node_kind(_, thing).
 
 kind_of(rh:'Action', action).
@@ -322,7 +349,7 @@ actions_json(TaskN, ObjN, JSON) :-
     findall(json([name=N, action=AN, requires=Caps, roles=Roles, bound=Bound]),
             ( primitive_action(T, N, A), name_of(A, AN),
               findall(CN, ( requires(A, C), name_of(C, CN) ), Caps0), sort(Caps0, Caps),
-              findall(RoN, ( rdf(A, rh:requiresRole, Ro), name_of(Ro, RoN) ), Ro0), sort(Ro0, Roles),
+              findall(RoN, ( triple(A, rh:requiresRole, Ro), name_of(Ro, RoN) ), Ro0), sort(Ro0, Roles),
               action_bindings(T, O, A, Bound) ),
             Actions),
     to_json(json([task=TN, object=ON, actions=Actions]), JSON).
@@ -330,7 +357,7 @@ actions_json(TaskN, ObjN, JSON) :-
 action_bindings(T, O, A, Bound) :-
     bound_objects(T, O, Objects),
     findall(json([role=RN, feature=FN, frame=Frame]),
-            ( rdf(A, rh:requiresRole, Role), rdf(Role, rdf:type, rh:'FeatureRole'),
+            ( triple(A, rh:requiresRole, Role), triple(Role, rdf:type, rh:'FeatureRole'),
               feature_playing(Objects, Role, F), name_of(Role, RN), name_of(F, FN),
               feature_frame(F, Frame) ),
             Bound0),
@@ -356,8 +383,8 @@ sorted_by_order(Xs, Sorted) :-
 %!  feature_frame(+Feature, -Frame) is det.
 %   The program frame of a feature: <object scene name>/<link name>.
 feature_frame(F, Frame) :-
-    rdf(O, rh:hasFeature, F), rdf(O, rh:sceneName, Scene^^_),
-    rdf(F, rh:locatedIn, L), rdf(L, rh:linkName, Link^^_),
+    triple(O, rh:hasFeature, F), rdf(O, rh:sceneName, Scene^^_),
+    triple(F, rh:locatedIn, L), rdf(L, rh:linkName, Link^^_),
     atomic_list_concat([Scene, '/', Link], Frame).
 
 coord(X, P, V) :- ( iri(P, PI), rdf(X, PI, V^^_) -> true ; V = none ).
@@ -370,10 +397,10 @@ zero_if_none(V, V).
 %   coordinates when it gives some (then its direction is the primitive's), with the
 %   direction reversed when rh:reversed is true.
 entity(Objects, Prim, Frame, Entity) :-
-    rdf(Prim, rh:entityType, ET), lang_name(ET, Type),
-    rdf(Prim, rh:bindsRole, Role),
+    triple(Prim, rh:entityType, ET), lang_name(ET, Type),
+    triple(Prim, rh:bindsRole, Role),
     maplist(coord(Prim), [x, y, z], XYZ), maplist(coord(Prim), [dx, dy, dz], DXYZ),
-    (   rdf(Role, rdf:type, rh:'FeatureRole')
+    (   triple(Role, rdf:type, rh:'FeatureRole')
     ->  once(feature_playing(Objects, Role, F)),
         feature_frame(F, Frame),
         maplist(coord(F), [x, y, z], A0), maplist(zero_if_none, A0, Anchor),
@@ -399,12 +426,12 @@ entity_json(Type, O, D, json([type=Type, origin=O, normal=D])).
 
 %!  expression_entry(+Objects, +Expr, -ExprEntry, -PrimitiveEntries) is det.
 expression_entry(_, E, Name-json([type=joint, joint=Sel]), []) :-
-    rdf(E, rh:expressionType, rh:joint_value), !,
+    triple(E, rh:expressionType, rh:joint_value), !,
     program_name(E, Name), lit(E, rh:jointSelector, Sel).
 expression_entry(Objects, E, Name-json([type=Type, p1=N1, p2=N2]), [N1-P1, N2-P2]) :-
     program_name(E, Name),
-    rdf(E, rh:expressionType, ET), lang_name(ET, Type),
-    rdf(E, rh:p1, Pr1), rdf(E, rh:p2, Pr2),
+    triple(E, rh:expressionType, ET), lang_name(ET, Type),
+    triple(E, rh:p1, Pr1), triple(E, rh:p2, Pr2),
     program_name(Pr1, N1), program_name(Pr2, N2),
     entity(Objects, Pr1, F1, En1), entity(Objects, Pr2, F2, En2),
     P1 = json([object_frame=F1, entity=En1]),
@@ -412,10 +439,10 @@ expression_entry(Objects, E, Name-json([type=Type, p1=N1, p2=N2]), [N1-P1, N2-P2
 
 constraint_entry(C, Name-json([expression=EN, behaviour=BN|Rest]), E) :-
     program_name(C, Name),
-    rdf(C, rh:onExpression, E), program_name(E, EN),
-    rdf(C, rh:behaviour, B), lang_name(B, BN),
+    triple(C, rh:onExpression, E), program_name(E, EN),
+    triple(C, rh:behaviour, B), lang_name(B, BN),
     optional_pairs(C, [target, velocity, force, lower, upper, specification, weight], Opt),
-    (   rdf(C, rh:trajectory, Tr)
+    (   triple(C, rh:trajectory, Tr)
     ->  lit(Tr, rh:maxVelocity, MV), lit(Tr, rh:maxAcceleration, MA),
         append(Opt, [trajectory=json([type=trapezoidal, max_velocity=MV, max_acceleration=MA])], Rest)
     ;   Rest = Opt
@@ -424,12 +451,12 @@ constraint_entry(C, Name-json([expression=EN, behaviour=BN|Rest]), E) :-
 monitor_entry(Scene, M, Name-json([event=Ev, comparison=Cmp|Rest]), Exprs) :-
     program_name(M, Name),
     lit(M, rh:event, Ev),
-    rdf(M, rh:comparison, CI), lang_name(CI, Cmp),
-    (   rdf(M, rdf:type, rh:'ExpressionMonitorSpec')
-    ->  rdf(M, rh:onExpression, E), program_name(E, EN),
-        rdf(M, rh:variable, VI), lang_name(VI, Var),
+    triple(M, rh:comparison, CI), lang_name(CI, Cmp),
+    (   triple(M, rdf:type, rh:'ExpressionMonitorSpec')
+    ->  triple(M, rh:onExpression, E), program_name(E, EN),
+        triple(M, rh:variable, VI), lang_name(VI, Var),
         Kind = [type=expression, expression=EN, variable=Var], Exprs = [E]
-    ;   rdf(M, rh:externalVariable, XI), lang_name(XI, Pattern),
+    ;   triple(M, rh:externalVariable, XI), lang_name(XI, Pattern),
         atomic_list_concat(Parts, '{object}', Pattern), atomic_list_concat(Parts, Scene, Var),
         Kind = [type=external, variable=Var], Exprs = []
     ),
@@ -454,7 +481,7 @@ spec_program(T, O, json([robohow=1, name=TN, description=Desc,
     bound_objects(T, O, Objects),
     findall(N-A, primitive_action(T, N, A), Steps),
     length(Steps, NSteps),
-    ( rdf(T, rh:repeatUntil, Repeat) -> true ; Repeat = none ),
+    ( triple(T, rh:repeatUntil, Repeat) -> true ; Repeat = none ),
     findall(step(I, N, A), nth1(I, Steps, N-A), Indexed),
     foldl(step_entries(Scene, NSteps, Repeat), Indexed,
           acc([], [], [], [], []), acc(ExprNodes, ConsL, MonsL, TasksL, StatesL)),
@@ -483,20 +510,20 @@ dedup_pairs([K-V|Ps], Seen, Out) :-
 
 step_entries(Scene, NSteps, Repeat, step(I, TaskName, A),
              acc(E0, C0, M0, T0, S0), acc(E, C, M, [TaskName=TaskJ|T0], [StateName=StateJ|S0])) :-
-    rdf(A, rh:hasTemplate, Tpl),
-    findall(X, rdf(Tpl, rh:hasConstraint, X), Cs0), sorted_by_order(Cs0, Cs),
-    findall(X, rdf(Tpl, rh:hasMonitor, X), Ms0), sorted_by_order(Ms0, Ms1),
+    triple(A, rh:hasTemplate, Tpl),
+    findall(X, triple(Tpl, rh:hasConstraint, X), Cs0), sorted_by_order(Cs0, Cs),
+    findall(X, triple(Tpl, rh:hasMonitor, X), Ms0), sorted_by_order(Ms0, Ms1),
     ( Repeat \== none, I =:= 1 -> append(Ms1, [Repeat], Ms) ; Ms = Ms1 ),
     maplist(constraint_entry, Cs, CEs, CExprs),
     maplist(monitor_entry(Scene), Ms, MEs, MExprLists),
-    findall(X, rdf(Tpl, rh:tracesExpression, X), Traced),
+    findall(X, triple(Tpl, rh:tracesExpression, X), Traced),
     append([CExprs, Traced|MExprLists], StepExprs),
     append(E0, StepExprs, E),
     append(C0, CEs, C), append(M0, MEs, M),
     % the levels of the task, safety > primary > auxiliary (empty ones left out but primary)
     findall(Lv=Names,
             ( member(Lv, [safety, primary, auxiliary]),
-              findall(CN, ( member(X, Cs), rdf(X, rh:level, LI), lang_name(LI, Lv), program_name(X, CN) ), Names),
+              findall(CN, ( member(X, Cs), triple(X, rh:level, LI), lang_name(LI, Lv), program_name(X, CN) ), Names),
               ( Names \== [] -> true ; Lv == primary ) ),
             Levels),
     pairs_keys(MEs, MonNames),
@@ -507,7 +534,7 @@ step_entries(Scene, NSteps, Repeat, step(I, TaskName, A),
     ;   Repeat \== none -> Next = 'S.1'
     ;   Next = success ),
     findall(Ev=To,
-            ( member(X, Ms), lit(X, rh:event, Ev), rdf(X, rh:outcome, Out),
+            ( member(X, Ms), lit(X, rh:event, Ev), triple(X, rh:outcome, Out),
               outcome_target(Out, Next, To) ),
             Transitions),
     lit(A, rh:timeout, Timeout),

@@ -1,0 +1,277 @@
+"""The Prolog rules (knowledge/robohow.pl) through pyswip: feasibility and its explanation
+chains, action sequences, spec emission, and the CLI commands built on them.
+
+The shipped knowledge base is loaded through the shared reasoner cache (keyed by the files'
+contents); a second knowledge base adds two test platforms to exercise the chains the
+shipped robots do not show (a legged robot without balance control, a framework that lacks
+a behaviour).
+"""
+from __future__ import annotations
+
+import json
+import re
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from controller.language import json_schema, program_from_data
+from knowledge.reasoner import InfeasibleTaskError, Reasoner, render_chain
+from ontology.kb import SHIPPED_FILES, KnowledgeBase, UnknownNameError
+from planner.cli import main
+
+REPO = Path(__file__).resolve().parents[1]
+GOLDEN = REPO / "tests" / "data" / "drawer_program.json"
+requires_java = pytest.mark.skipif(shutil.which("java") is None,
+                                   reason="HermiT needs a Java runtime (make system-deps installs one)")
+pytestmark = requires_java
+
+TEST_PLATFORMS = """
+@prefix rh: <https://robohow.invalid/ontology#> .
+@prefix owl: <http://www.w3.org/2002/07/owl#> .
+# a legged robot with walking but no balance controller
+rh:wobbly a owl:NamedIndividual, rh:Platform ; rh:controlFramework rh:robohow_qp ;
+    rh:hasComponent rh:wobbly_arm, rh:wobbly_gripper, rh:wobbly_leg, rh:wobbly_grip_sensor, rh:sot_walking .
+rh:wobbly_arm a owl:NamedIndividual, rh:Arm .
+rh:wobbly_gripper a owl:NamedIndividual, rh:ParallelGripper .
+rh:wobbly_leg a owl:NamedIndividual, rh:Leg .
+rh:wobbly_grip_sensor a owl:NamedIndividual, rh:GripForceSensor ; rh:mountedAt rh:gripper_motor .
+# an arm with every sensor, controlled by a positioning-only framework (seed §7.4)
+rh:stiff_arm a owl:NamedIndividual, rh:Platform ; rh:controlFramework rh:etasl_etc ;
+    rh:hasComponent rh:stiff_arm_arm, rh:stiff_arm_gripper, rh:stiff_arm_torque, rh:stiff_arm_grip_sensor .
+rh:stiff_arm_arm a owl:NamedIndividual, rh:Arm .
+rh:stiff_arm_gripper a owl:NamedIndividual, rh:ParallelGripper .
+rh:stiff_arm_torque a owl:NamedIndividual, rh:JointTorqueSensing ; rh:mountedAt rh:arm_joints .
+rh:stiff_arm_grip_sensor a owl:NamedIndividual, rh:GripForceSensor ; rh:mountedAt rh:gripper_motor .
+"""
+
+
+@pytest.fixture(scope="module")
+def reasoner() -> Reasoner:
+    return Reasoner.load()
+
+
+@pytest.fixture(scope="module")
+def test_platforms(tmp_path_factory) -> Reasoner:
+    d = tmp_path_factory.mktemp("kb_platforms")
+    extra = d / "test_platforms.ttl"
+    extra.write_text(TEST_PLATFORMS)
+    return Reasoner(KnowledgeBase.load(list(SHIPPED_FILES) + [extra], cache_dir=d / "cache"))
+
+
+def _steps(chain, kind):
+    return [s for s in chain if s["step"] == kind]
+
+
+# ------------------------------------------------------------------------------ feasibility
+def test_drawer_is_feasible_on_the_simulated_arms(reasoner):
+    for robot in ("panda", "pr2"):
+        f = reasoner.feasibility("open_drawer", robot=robot)
+        assert f.feasible and f.object == "chest_of_drawers"
+        assert [a.name for a in f.actions] == ["approach", "grasp", "open"]
+        assert all(a.feasible and not a.missing for a in f.actions)
+        assert f.explanations() == [] and f.remedies() == []
+
+
+def test_panda_cannot_navigate_to_the_printer(reasoner):
+    f = reasoner.feasibility("operate_printer", robot="panda")
+    assert not f.feasible
+    verdict = {a.name: a for a in f.actions}
+    assert not verdict["search"].feasible and not verdict["navigate"].feasible
+    # the manipulation actions on the printer itself are within the panda's reach of skills
+    assert verdict["open_lower_tray_grasp"].feasible and verdict["push_power_button_press"].feasible
+    nav = verdict["navigate"].missing
+    needs = [[s["capability"] for s in _steps(c, "needs")] for c in nav]
+    assert ["Navigation", "Locomotion"] in needs and ["Navigation"] in needs
+    locomotion = next(c for c in nav if [s["capability"] for s in _steps(c, "needs")] == ["Navigation", "Locomotion"])
+    branches = {b["capability"]: b["reasons"] for b in _steps(locomotion, "none_of")[0]["branches"]}
+    assert set(branches) == {"WheeledLocomotion", "LeggedLocomotion"}
+    assert [r[-1]["component"] for r in branches["WheeledLocomotion"]] == ["MobileBase"]
+    assert {r[-1]["component"] for r in branches["LeggedLocomotion"]} == {"Leg", "WalkingController"}
+    text = "\n".join(f.explanations())
+    assert "navigate: needs Navigation -> panda has no NavigationController" in text
+    assert "panda has no MobileBase" in text
+    assert "search: monitor found -> value object_detected -> needs Vision -> panda has no Camera" in text
+
+
+def test_no_force_sensing_no_force_behaviour(reasoner):
+    """The issue's example: roll dough on pr2 needs force sensing at the tool, which it lacks."""
+    f = reasoner.feasibility("roll_dough", robot="pr2")
+    assert not f.feasible
+    assert [a.name for a in f.actions if not a.feasible] == ["roll"]
+    chains = {render_chain(c) for c in f.actions[1].missing}
+    assert ("constraint press_down -> behaviour physical_interaction -> needs PhysicalInteractionControl"
+            " -> needs ForceSensingAtTool -> pr2 has no ToolWrenchSensor") in {c.split(" (")[0] for c in chains}
+    assert any("behaviour force_limit -> needs ForceLimitControl -> needs ForceSensingAtTool" in c for c in chains)
+    assert f.remedies()[0].startswith("give pr2 a ToolWrenchSensor")
+    # the panda measures joint torques: it can
+    assert reasoner.feasibility("roll_dough", robot="panda").feasible
+
+
+def test_an_object_without_the_features_is_explained(reasoner):
+    f = reasoner.feasibility("open_drawer", robot="panda", obj="dough")
+    assert not f.feasible
+    leaves = {c[-1]["role"] for a in f.actions for c in a.missing if c[-1]["step"] == "no_feature"}
+    assert leaves == {"HandlePoint", "HandleAxis", "HandleNormal", "HandleRestPoint", "OpeningAxis"}
+    assert all(c[-1]["object"] == "dough" for a in f.actions for c in a.missing)
+    assert any("primitive opening_axis -> dough has no feature playing OpeningAxis" in e for e in f.explanations())
+    # the printer's tray is a handled prismatic part: it binds the drawer task
+    assert reasoner.feasibility("open_drawer", robot="panda", obj="printer").feasible
+
+
+def test_platform_requirements_and_framework_limits(test_platforms):
+    wobbly = test_platforms.feasibility("open_drawer", robot="wobbly")
+    assert not wobbly.feasible
+    assert [render_chain(c) for c in wobbly.platform] == [
+        "needs Balance -> wobbly has no BalanceController"
+        " (keeps the centre of mass in the support polygon (a safety constraint of legged platforms))"]
+    stiff = test_platforms.feasibility("open_drawer", robot="stiff_arm")
+    assert not stiff.feasible and stiff.platform == []
+    assert [a.name for a in stiff.actions if not a.feasible] == ["grasp"]
+    (chain,) = stiff.actions[1].missing
+    # one chain for the behaviour, through one of the constraints that use it
+    assert re.fullmatch(r"constraint hold_\w+ -> behaviour compliant_positioning -> needs "
+                        r"CompliantPositioningControl -> its control framework etasl_etc lacks compliant_positioning",
+                        render_chain(chain))
+    # the shipped humanoids have their balance controllers
+    assert test_platforms.feasibility("open_drawer", robot="talos").platform == []
+
+
+def test_matrix_over_every_robot(reasoner):
+    rows = {f.robot: f.feasible for f in reasoner.matrix("roll_dough")}
+    assert set(rows) == set(reasoner.kb.robots())
+    assert rows["panda"] and rows["talos"] and not rows["pr2"]
+    assert {f.robot: f.feasible for f in reasoner.matrix("operate_printer")}["panda"] is False
+
+
+def test_unknown_names_are_typed_errors(reasoner):
+    with pytest.raises(UnknownNameError, match="unknown robot 'r2d2'.*known: boxy"):
+        reasoner.feasibility("open_drawer", robot="r2d2")
+    with pytest.raises(UnknownNameError, match="unknown task"):
+        reasoner.actions("make_coffee")
+    with pytest.raises(UnknownNameError, match="unknown object"):
+        reasoner.actions("open_drawer", obj="x') , halt, ('")  # never reaches Prolog
+
+
+def test_feasibility_query_is_fast_enough_to_plan_with(reasoner):
+    """Not a speed target (benchmarks/kb.py measures it): a sanity bound on a loaded KB."""
+    reasoner.feasibility("operate_printer", robot="panda")
+    t0 = time.perf_counter()
+    for _ in range(20):
+        reasoner.feasibility("operate_printer", robot="panda")
+    assert (time.perf_counter() - t0) / 20 < 0.05
+
+
+# ------------------------------------------------------------------------------ actions
+def test_action_sequences(reasoner):
+    names = lambda task, obj=None: [a["name"] for a in reasoner.actions(task, obj=obj)["actions"]]  # noqa: E731
+    assert names("open_drawer") == ["approach", "grasp", "open"]
+    assert names("operate_printer") == [
+        "search", "navigate", "open_lower_tray_approach", "open_lower_tray_grasp", "open_lower_tray_open",
+        "open_upper_cover_reach_lip", "open_upper_cover_lift",
+        "push_power_button_reach_button", "push_power_button_press", "push_power_button_release"]
+    assert names("roll_dough") == ["reach", "roll", "go_back"]
+    assert names("operate_printer") == [n.replace("/", "_") for n in reasoner.kb.actions("operate_printer", expand=True)]
+    tray = reasoner.actions("operate_printer")["actions"][4]  # open_lower_tray_open
+    frames = {b["role"]: b["frame"] for b in tray["bound"]}
+    assert frames["HandlePoint"] == "printer/tray_handle" and frames["OpeningAxis"] == "printer/tray_handle_rest"
+
+
+# ------------------------------------------------------------------------------ specs
+def test_drawer_spec_is_the_frozen_program(reasoner):
+    """The controller tests use tests/data/drawer_program.json: it must be what the KB emits."""
+    assert reasoner.spec("open_drawer", robot="panda") == json.loads(GOLDEN.read_text())
+
+
+@pytest.mark.parametrize("task, obj, robot", [
+    ("open_drawer", None, "pr2"), ("open_drawer", "printer", "panda"), ("operate_printer", None, "tiago"),
+    ("roll_dough", None, "panda")])
+def test_emitted_specs_validate(reasoner, task, obj, robot):
+    import jsonschema
+
+    data = reasoner.spec(task, robot=robot, obj=obj)
+    jsonschema.Draft202012Validator(json_schema()).validate(data)
+    program = program_from_data(data)
+    assert len(program.states) == len(reasoner.actions(task, obj=obj)["actions"])
+    if task == "roll_dough":  # repeated until circular: the last state goes back to the first
+        assert "S.1" in program.states["S.3"].transitions.values()
+        assert program.monitors["circular"].variable == "dough/circularity"
+
+
+def test_spec_refuses_an_infeasible_pair(reasoner):
+    with pytest.raises(InfeasibleTaskError) as exc:
+        reasoner.spec("roll_dough", robot="pr2")
+    assert not exc.value.feasibility.feasible and "ToolWrenchSensor" in str(exc.value)
+
+
+def test_program_feasibility_of_a_hand_written_program(reasoner):
+    from controller.language import load_program
+
+    press = load_program(REPO / "examples" / "programs" / "press_drawer_front.yaml")
+    assert reasoner.program_feasibility(press, robot="panda").feasible
+    f = reasoner.program_feasibility(press, robot="pr2")
+    assert not f.feasible
+    assert {c[-1]["component"] for c in f.actions[0].missing} == {"ToolWrenchSensor"}
+    assert reasoner.program_feasibility(program_from_data(json.loads(GOLDEN.read_text())), robot="pr2").feasible
+
+
+# ------------------------------------------------------------------------------ CLI
+def test_cli_feasible_exit_codes(capsys):
+    assert main(["feasible", "open_drawer", "--robot", "panda"]) == 0
+    assert "open_drawer on chest_of_drawers with panda: feasible" in capsys.readouterr().out
+    assert main(["feasible", "operate_printer", "--robot", "panda"]) == 1
+    out = capsys.readouterr().out
+    assert "NOT feasible" in out and "panda has no NavigationController" in out
+    assert main(["feasible", "open_drawer", "--robot", "r2d2"]) == 2
+    assert "unknown robot 'r2d2'" in capsys.readouterr().err
+    assert main(["feasible", "open_drawer", "--robot", "panda", "--object", "sofa"]) == 2
+    assert main(["feasible", "roll_dough", "--robot", "all", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert {r["robot"]: r["feasible"] for r in rows}["pr2"] is False
+    assert any("ToolWrenchSensor" in e for r in rows if r["robot"] == "pr2" for e in r["explanations"])
+
+
+def test_cli_actions_spec_and_kb_listings(capsys, tmp_path):
+    assert main(["actions", "operate_printer", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["actions"][1]["name"] == "navigate"
+    assert main(["spec", "open_drawer", "--robot", "pr2", "--out", str(tmp_path / "p.json")]) == 0
+    assert json.loads((tmp_path / "p.json").read_text()) == json.loads(GOLDEN.read_text())
+    capsys.readouterr()
+    assert main(["spec", "roll_dough", "--robot", "pr2"]) == 1
+    captured = capsys.readouterr()
+    assert captured.out == "" and "Please help" in captured.err and "give pr2 a ToolWrenchSensor" in captured.err
+    for what in ("robots", "objects", "tasks"):
+        assert main(["kb", what, "--json"]) == 0
+        names = [r["name"] for r in json.loads(capsys.readouterr().out)]
+        assert names == sorted(names) and names
+    assert main(["kb", "query", "ASK { rh:pr2 rh:hasCapability rh:Navigation }"]) == 0
+    assert capsys.readouterr().out.strip() == "true"
+    assert main(["kb", "query", "SELECT WHERE {"]) == 2
+
+
+def test_run_stops_before_simulating_when_infeasible(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["run", "roll_dough", "--robot", "pr2", "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "I cannot do roll_dough on dough with pr2" in err
+    assert "What would make it possible" in err and "panda" in err
+    assert not out.exists()
+    press = REPO / "examples" / "programs" / "press_drawer_front.yaml"
+    assert main(["run", "drawer", "--robot", "pr2", "--program", str(press), "--out", str(out)]) == 1
+    assert "--no-feasibility-check" in capsys.readouterr().err and not out.exists()
+    # reasoning-only and not-yet-simulated robots are bad input for a run
+    assert main(["run", "open_drawer", "--robot", "boxy", "--out", str(out)]) == 2
+    assert "reasoning only" in capsys.readouterr().err
+    assert main(["run", "open_drawer", "--object", "printer", "--out", str(out)]) == 2
+    assert "cannot simulate printer" in capsys.readouterr().err
+
+
+def test_cold_cli_subprocess():
+    """A fresh process answers (the reasoner cache is warm after the fixtures above)."""
+    res = subprocess.run([sys.executable, "-m", "planner.cli", "feasible", "roll_dough", "--robot", "pr2"],
+                         capture_output=True, text=True, cwd=REPO, timeout=120)
+    assert res.returncode == 1, res.stderr
+    assert "roll" in res.stdout and "ToolWrenchSensor" in res.stdout
