@@ -36,9 +36,15 @@ import pybullet as p  # noqa: E402
 from .bullet_robot import _link_pose, _link_state
 from .world import World
 
-__all__ = ["ChestModel", "ChestBody", "load_chest", "LINKS"]
+__all__ = ["ChestModel", "ChestBody", "load_chest", "LINKS", "UnbuildableObjectError", "scene_name_of"]
 
 LINKS = ("body", "drawer", "handle", "handle_rest")
+JOINTS = ("drawer_joint", "handle_joint", "handle_rest_joint")
+LAYOUT_TOLERANCE = 1e-9  #: m or rad: the KB's layout must equal the derived one to this
+
+
+class UnbuildableObjectError(ValueError):
+    """A knowledge-base object that the simulation cannot build (see :meth:`ChestModel.from_kb`)."""
 
 
 def _box_inertia(m: float, sx: float, sy: float, sz: float) -> Tuple[float, float, float]:
@@ -91,6 +97,23 @@ class ChestModel:
     handle_thickness: float = 0.02
     handle_standoff: float = 0.05
     handle_friction: float = 1.0
+
+    # ---------------------------------------------------------------- from the KB
+    @classmethod
+    def from_kb(cls, kb, obj: str) -> "ChestModel":
+        """The model of the knowledge-base object ``obj`` (an ``rh:ChestOfDrawers``).
+
+        ``kb`` is an :class:`ontology.KnowledgeBase` (only ``kb.graph`` is used).  The
+        parameters are read through the object's links by class (``rh:Body``, ``rh:Drawer``,
+        ``rh:Handle``, ``rh:ReferenceFrame``) and its joints (the prismatic one, the two
+        fixed ones), by the mapping of ``tests/test_ontology.py``.  The KB's layout (link and
+        joint names, joint origins, axis, limits) must then equal the one this model derives
+        from those parameters, because the URDF is built from the parameters alone.
+
+        Raises :class:`UnbuildableObjectError` naming the value that differs and what the
+        simulation needs, or ``no simulation model for <class> yet`` for other classes.
+        """
+        return _ChestReader(kb.graph, obj).model(cls)
 
     # ---------------------------------------------------------------- geometry
     @property
@@ -217,6 +240,152 @@ class ChestModel:
 </robot>
 """
         return urdf
+
+
+def scene_name_of(kb, obj: str) -> str:
+    """``rh:sceneName`` of the KB object ``obj``: the frame prefix of its links (``chest``)."""
+    from ontology.kb import RH
+
+    name = kb.graph.value(RH[obj], RH.sceneName)
+    if name is None:
+        raise UnbuildableObjectError(f"{obj}: no rh:sceneName in the knowledge base")
+    return str(name)
+
+
+class _ChestReader:
+    """Reads one chest of drawers from an (inferred) KB graph; see :meth:`ChestModel.from_kb`."""
+
+    def __init__(self, graph, obj: str):
+        from rdflib import RDF
+
+        from ontology.kb import RH
+
+        self.g, self.RH, self.RDF, self.obj = graph, RH, RDF, obj
+        self.iri = RH[obj]
+        if (self.iri, RDF.type, RH.Object) not in graph:
+            known = sorted(self.local(s) for s in set(graph.subjects(RDF.type, RH.Object)))
+            raise UnbuildableObjectError(f"unknown object {obj!r}; known: {', '.join(known)}")
+        if (self.iri, RDF.type, RH.ChestOfDrawers) not in graph:
+            raise UnbuildableObjectError(
+                f"{obj}: no simulation model for rh:{self.local(self.object_class())} yet "
+                "(the simulation builds rh:ChestOfDrawers objects only)")
+
+    def local(self, node) -> str:
+        s, ns = str(node), str(self.RH)
+        return s[len(ns):] if s.startswith(ns) else s
+
+    def object_class(self):
+        """The most specific named class of the object below rh:Object (rh:Printer)."""
+        from rdflib import OWL, RDFS
+
+        g, RH = self.g, self.RH
+        supers = {t: set(g.transitive_objects(t, RDFS.subClassOf))
+                  for t in g.objects(self.iri, self.RDF.type)}
+        named = [t for t, up in supers.items() if RH.Object in up
+                 and (t, OWL.equivalentClass, None) not in g]  # not PullOpenable & co.
+        return max(named, key=lambda t: (len(supers[t]), str(t))) if named else RH.Object
+
+    def fail(self, message: str):
+        raise UnbuildableObjectError(f"{self.obj}: {message}")
+
+    def only(self, items, what: str):
+        items = sorted(set(items), key=str)
+        if len(items) != 1:
+            names = ", ".join(f"rh:{self.local(i)}" for i in items) or "none"
+            self.fail(f"the simulation builds exactly one {what}; the KB has {len(items)} ({names})")
+        return items[0]
+
+    def number(self, node, prop: str) -> float:
+        v = self.g.value(node, self.RH[prop])
+        if v is None:
+            self.fail(f"rh:{self.local(node)} has no rh:{prop}; the simulation needs it")
+        try:
+            return float(v.toPython())
+        except (TypeError, ValueError):
+            self.fail(f"rh:{self.local(node)} rh:{prop} {v!r} is not a number")
+
+    def model(self, cls) -> "ChestModel":
+        g, RH, RDF = self.g, self.RH, self.RDF
+        links = set(g.objects(self.iri, RH.hasLink))
+        joints = set(g.objects(self.iri, RH.hasJoint))
+
+        def of_class(c):
+            return [x for x in links if (x, RDF.type, c) in g]
+
+        body = self.only(of_class(RH.Body), "body (rh:Body link)")
+        drawer = self.only(of_class(RH.Drawer), "drawer (rh:Drawer link)")
+        handle = self.only(of_class(RH.Handle), "handle (rh:Handle link)")
+        rest = self.only(of_class(RH.ReferenceFrame), "handle rest frame (rh:ReferenceFrame link)")
+        slide = self.only([j for j in joints if (j, RDF.type, RH.PrismaticJoint) in g], "prismatic joint")
+        fixed = [j for j in joints if (j, RDF.type, RH.FixedJoint) in g]
+        handle_joint = self.only([j for j in fixed if g.value(j, RH.childLink) == handle],
+                                 "fixed joint holding the handle")
+        rest_joint = self.only([j for j in fixed if g.value(j, RH.childLink) == rest],
+                               "fixed joint holding the handle rest frame")
+        extra = joints - {slide, handle_joint, rest_joint}
+        if extra:
+            self.fail("the simulation has no counterpart for the joint(s) "
+                      + ", ".join(sorted(f"rh:{self.local(j)}" for j in extra)))
+        n = self.number  # the mapping of tests/test_ontology.py
+        m = cls(width=n(body, "width"), depth=n(body, "depth"), height=n(body, "height"),
+                wall=n(body, "wallThickness"), drawer_height=n(drawer, "height"),
+                drawer_gap=n(drawer, "clearance"), drawer_travel=n(slide, "upperLimit"),
+                drawer_mass=n(drawer, "mass"), drawer_resistance=n(slide, "resistance"),
+                handle_length=n(handle, "length"), handle_thickness=n(handle, "thickness"),
+                handle_standoff=n(handle, "standoff"), handle_friction=n(handle, "friction"))
+        self.check_layout(m, dict(body=body, drawer=drawer, handle=handle, handle_rest=rest),
+                          dict(drawer_joint=slide, handle_joint=handle_joint, handle_rest_joint=rest_joint))
+        try:
+            m.validate()
+        except ValueError as e:
+            self.fail(f"cannot build it: {e}")
+        return m
+
+    def check_layout(self, m: "ChestModel", links: dict, joints: dict) -> None:
+        """The KB's names and joint poses must be the ones the URDF of ``m`` has."""
+        g, RH = self.g, self.RH
+        problems = []
+        for name, link in links.items():
+            got = g.value(link, RH.linkName)
+            if str(got) != name:
+                problems.append(f"rh:{self.local(link)} rh:linkName is {str(got)!r}; the simulation "
+                                f"names this link {name!r}")
+        for name, joint in joints.items():
+            got = g.value(joint, RH.jointName)
+            if str(got) != name:
+                problems.append(f"rh:{self.local(joint)} rh:jointName is {str(got)!r}; the simulation "
+                                f"names this joint {name!r}")
+        tree = {"drawer_joint": ("body", "drawer"), "handle_joint": ("drawer", "handle"),
+                "handle_rest_joint": ("body", "handle_rest")}
+        for name, (parent, child) in tree.items():
+            j = joints[name]
+            if g.value(j, RH.parentLink) != links[parent] or g.value(j, RH.childLink) != links[child]:
+                problems.append(f"rh:{self.local(j)} must join {parent} (parent) to {child} (child)")
+        hx, zd, half_pi = m.handle_offset[0], m.drawer_z, -np.pi / 2
+        rx = float(m.handle_rest_position[0])
+        expected = {
+            "drawer_joint": {"x": (m.depth / 2, "depth/2"), "y": (0.0, "0"),
+                             "z": (zd, "height - wall - clearance - drawer height/2"),
+                             "roll": (0.0, "0"), "pitch": (0.0, "0"), "yaw": (0.0, "0"),
+                             "dx": (1.0, "1 (the drawer slides along body x)"), "dy": (0.0, "0"),
+                             "dz": (0.0, "0"), "lowerLimit": (0.0, "0 (closed)")},
+            "handle_joint": {"x": (hx, "standoff + thickness/2"), "y": (0.0, "0"), "z": (0.0, "0"),
+                             "roll": (half_pi, "-pi/2"), "pitch": (0.0, "0"), "yaw": (0.0, "0")},
+            "handle_rest_joint": {"x": (rx, "depth/2 + standoff + thickness/2"), "y": (0.0, "0"),
+                                  "z": (zd, "height - wall - clearance - drawer height/2"),
+                                  "roll": (half_pi, "-pi/2"), "pitch": (0.0, "0"), "yaw": (0.0, "0")},
+        }
+        for name, values in expected.items():
+            j = joints[name]
+            for prop, (want, rule) in values.items():
+                v = g.value(j, RH[prop])
+                got = 0.0 if v is None and prop in ("roll", "pitch", "yaw") else (
+                    None if v is None else float(v.toPython()))
+                if got is None or abs(got - want) > LAYOUT_TOLERANCE:
+                    problems.append(f"rh:{self.local(j)} rh:{prop} is {'missing' if got is None else f'{got:g}'}"
+                                    f"; the simulation needs {rule} = {want:.9g}")
+        if problems:
+            self.fail("its layout differs from the simulation model's: " + "; ".join(problems))
 
 
 class ChestBody:

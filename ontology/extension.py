@@ -1,0 +1,932 @@
+"""The user layer of the knowledge base: new objects added next to the shipped ontology.
+
+``robohow kb add FILE`` (library part: :func:`add_object`) takes the description of a new
+object, checks it and stores it as Turtle in the *layer directory*
+(:func:`default_layer_dir`).  Every later load of the knowledge base reads the shipped
+files plus the layer's ``*.ttl`` files (:func:`layer_files`)::
+
+    kb = KnowledgeBase.load([*SHIPPED_FILES, *layer_files(default_layer_dir())])
+
+A file is accepted only when
+
+1. it parses (Turtle ``.ttl``, RDF/XML ``.owl``/``.rdf``, or the short YAML form below);
+2. :func:`check_object_graph` finds no structural problem: the objects have a scene name,
+   links, a joint tree, well-formed features with unit directions, and every feature role
+   that the tasks for their class need (a new ``rh:ChestOfDrawers`` must offer what
+   ``rh:open_drawer`` binds), with new names only;
+3. HermiT finds the shipped files + the layer + the new file consistent.
+
+Only then is the Turtle written to ``<layer_dir>/<object>.ttl`` (atomically).  A rejected
+file raises :class:`ExtensionError` with one plain-English message per problem and leaves
+the layer directory exactly as it was (it is not even created).
+
+The short YAML form
+-------------------
+A chest-of-drawers-like object (a carcass with one top drawer on a prismatic joint and a
+bar handle on standoffs, as ``sim/chest.py`` builds it) in a few lines; all lengths in m,
+masses in kg, forces in N::
+
+    object: bedside_cabinet          # KB name (lower case); IRIs are rh:<object>_body, ...
+    class: ChestOfDrawers            # optional (default ChestOfDrawers): an rh: subclass of rh:Object
+    label: bedside cabinet           # optional (default: the name with spaces)
+    description: A small cabinet...  # optional
+    scene_name: cabinet              # optional (default: object): frame prefix, cabinet/handle
+    body:   {width: 0.45, depth: 0.35, height: 0.55, wall_thickness: 0.018}
+    drawer: {height: 0.12, clearance: 0.004, mass: 1.2, travel: 0.25, resistance: 5.0}
+    handle: {length: 0.12, thickness: 0.02, standoff: 0.045, friction: 1.0}
+
+``body``: carcass size along x (depth), y (width), z (height) and plate thickness.
+``drawer``: front panel height, gap to the opening, mass (handle included), maximum
+opening (the joint's upper limit) and resistance (friction force of the slide).
+``handle``: bar length, side of its square section, free gap behind it (fingers go
+there) and friction coefficient.  Every key of ``body``, ``drawer`` and ``handle`` is
+required; unknown keys, missing keys and wrong types are errors naming the key
+(``drawer.travel: missing``).
+
+:func:`yaml_to_turtle` writes the links (body, drawer, handle, handle_rest), the joints
+with their origins derived from the dimensions exactly as :class:`sim.chest.ChestModel`
+derives them, and the six features of the shipped chest (HandlePoint, HandleAxis,
+HandleNormal, HandleRestPoint, OpeningAxis, FrontPlane).
+"""
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import os
+import re
+import tempfile
+from collections import defaultdict
+from dataclasses import dataclass
+from decimal import Decimal
+from pathlib import Path
+from typing import Any, Iterable, Optional, Sequence
+
+from rdflib import OWL, RDF, RDFS, XSD, Graph, Literal, URIRef
+from rdflib.term import Node
+
+from .kb import (
+    _NUMERIC,
+    RH,
+    SHIPPED_FILES,
+    InconsistentKnowledgeBaseError,
+    KnowledgeBase,
+    KnowledgeBaseError,
+    PathLike,
+    ReasonerUnavailableError,
+    _in_range,
+)
+
+__all__ = [
+    "AddResult",
+    "ExtensionError",
+    "add_object",
+    "check_object_graph",
+    "default_layer_dir",
+    "layer_files",
+    "yaml_to_turtle",
+]
+
+HALF_PI = "1.5707963267948966"  # pi/2 as written in objects.ttl (the handle frames' roll)
+UNIT_TOLERANCE = 1e-6           # |norm - 1| allowed for unit vectors
+RESERVED_SCENE_NAMES = ("robot", "world")  # frame prefixes the task language already uses
+
+_OBJECT_NAME = re.compile(r"[a-z][a-z0-9_]*\Z")
+_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+_CLASS_NAME = re.compile(r"[A-Z][A-Za-z0-9]*\Z")
+
+JOINT_TYPES = (RH.FixedJoint, RH.PrismaticJoint, RH.RevoluteJoint)
+FEATURE_TYPES = (RH.PointFeature, RH.VersorFeature, RH.LineFeature, RH.PlaneFeature)
+_XYZ = (RH.x, RH.y, RH.z)
+_DXYZ = (RH.dx, RH.dy, RH.dz)
+# coordinates each feature type needs, and what its direction is called in messages
+_NAMES = Graph(bind_namespaces="none")  # only for its prefixes, to print names short
+for _prefix, _ns in (("rh", RH), ("xsd", XSD), ("owl", OWL), ("rdf", RDF), ("rdfs", RDFS)):
+    _NAMES.bind(_prefix, _ns)
+_FEATURE_COORDS = {RH.PointFeature: (_XYZ, None), RH.VersorFeature: (_DXYZ, "a versor"),
+                   RH.LineFeature: (_XYZ + _DXYZ, "a line direction"),
+                   RH.PlaneFeature: (_XYZ + _DXYZ, "a plane normal")}
+
+
+class ExtensionError(KnowledgeBaseError):
+    """A file was rejected by :func:`add_object` (or :func:`yaml_to_turtle`).
+
+    Attributes
+    ----------
+    errors:
+        One plain-English message per problem, each naming the key, individual or
+        property concerned.
+    source:
+        The file, when known.
+    """
+
+    def __init__(self, errors: Sequence[str], *, source: Optional[str] = None):
+        self.errors = list(errors)
+        self.source = source
+        head = f"{source}: " if source else ""
+        if len(self.errors) == 1:
+            message = f"{head}rejected: {self.errors[0]}"
+        else:
+            message = (f"{head}rejected, {len(self.errors)} problems:\n"
+                       + "\n".join(f"  - {e}" for e in self.errors))
+        super().__init__(message)
+
+
+@dataclass(frozen=True)
+class AddResult:
+    """What :func:`add_object` stored.
+
+    Attributes
+    ----------
+    objects:
+        The names of the objects added (``["bedside_cabinet"]``), sorted.
+    path:
+        The Turtle file written in the layer directory.
+    kb:
+        The knowledge base reasoned over the shipped files + the layer (new file included).
+    """
+
+    objects: list[str]
+    path: Path
+    kb: KnowledgeBase
+
+
+# ------------------------------------------------------------------------------------------
+# the layer directory
+# ------------------------------------------------------------------------------------------
+def default_layer_dir() -> Path:
+    """``$ROBOHOW_KB``, else ``$XDG_DATA_HOME/robohow/kb``, else ``~/.local/share/robohow/kb``."""
+    env = os.environ.get("ROBOHOW_KB")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_DATA_HOME") or str(Path.home() / ".local" / "share")
+    return Path(base) / "robohow" / "kb"
+
+
+def layer_files(layer_dir: PathLike) -> list[Path]:
+    """The layer's ``*.ttl`` files, sorted by name (empty when the directory does not exist)."""
+    d = Path(layer_dir)
+    if not d.is_dir():
+        return []
+    return sorted(p for p in d.glob("*.ttl") if p.is_file() and not p.name.startswith("."))
+
+
+# ------------------------------------------------------------------------------------------
+# the short YAML form
+# ------------------------------------------------------------------------------------------
+# section -> key -> whether 0 is allowed (else the number must be positive)
+_YAML_SECTIONS: dict[str, dict[str, bool]] = {
+    "body": {"width": False, "depth": False, "height": False, "wall_thickness": False},
+    "drawer": {"height": False, "clearance": True, "mass": False, "travel": False,
+               "resistance": True},
+    "handle": {"length": False, "thickness": False, "standoff": False, "friction": True},
+}
+_YAML_STRINGS = {"object": True, "class": False, "label": False, "description": False,
+                 "scene_name": False}  # key -> required
+
+
+def _yaml_mapping(text: str) -> dict:
+    """Parse YAML text into a mapping; syntax errors name the line and column."""
+    import yaml
+
+    try:
+        data = yaml.safe_load(text)
+    except yaml.MarkedYAMLError as e:
+        mark = e.problem_mark or e.context_mark
+        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
+        what = e.problem or e.context or "syntax error"
+        if e.context and e.problem:  # "while parsing a flow mapping", where it started
+            started = (f" started on line {e.context_mark.line + 1}"
+                       if e.context_mark and e.context_mark is not mark else "")
+            what += f" ({e.context}{started})"
+        raise ExtensionError([f"not valid YAML: {where}{what}"]) from None
+    except yaml.YAMLError as e:
+        raise ExtensionError([f"not valid YAML: {e}"]) from None
+    if not isinstance(data, dict):
+        raise ExtensionError(["not an object description: the YAML must be a mapping with the "
+                              f"keys {', '.join([*_YAML_STRINGS, *_YAML_SECTIONS])}"])
+    return data
+
+
+def _yaml_number(key: str, value: Any, zero_ok: bool, errors: list[str]) -> Optional[Decimal]:
+    """``value`` as an exact decimal (the YAML's digits), or None after reporting why not."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        errors.append(f"{key}: must be a number, not {value!r}")
+        return None
+    if not math.isfinite(value):
+        errors.append(f"{key}: must be a finite number, not {value!r}")
+        return None
+    number = Decimal(repr(value)) if isinstance(value, float) else Decimal(value)
+    if number < 0 or (number == 0 and not zero_ok):
+        errors.append(f"{key}: must be {'non-negative' if zero_ok else 'positive'}, not {value!r}")
+        return None
+    return number
+
+
+def _read_yaml_spec(text: str) -> dict:
+    """Validate the YAML description; return ``{key: str, section: {key: Decimal}}``."""
+    data = _yaml_mapping(text)
+    errors: list[str] = []
+    spec: dict[str, Any] = {}
+    for key in data:
+        if key not in _YAML_STRINGS and key not in _YAML_SECTIONS:
+            errors.append(_unknown_key(str(key), [*_YAML_STRINGS, *_YAML_SECTIONS]))
+    for key, required in _YAML_STRINGS.items():
+        if key not in data:
+            if required:
+                errors.append(f"{key}: missing")
+            continue
+        value = data[key]
+        if not isinstance(value, str) or not value.strip():
+            errors.append(f"{key}: must be a non-empty string, not {value!r}")
+            continue
+        spec[key] = value.strip()
+    for section, keys in _YAML_SECTIONS.items():
+        if section not in data:
+            errors.append(f"{section}: missing (keys: {', '.join(keys)})")
+            continue
+        block = data[section]
+        if not isinstance(block, dict):
+            errors.append(f"{section}: must be a mapping of {', '.join(keys)}, not {block!r}")
+            continue
+        spec[section] = {}
+        for key in block:
+            if key not in keys:
+                errors.append(_unknown_key(f"{section}.{key}", keys, prefix=f"{section}."))
+        for key, zero_ok in keys.items():
+            if key not in block:
+                errors.append(f"{section}.{key}: missing")
+                continue
+            number = _yaml_number(f"{section}.{key}", block[key], zero_ok, errors)
+            if number is not None:
+                spec[section][key] = number
+
+    name = spec.get("object")
+    if name is not None and not _OBJECT_NAME.match(name):
+        errors.append(f"object: {name!r} is not a lower-case name (a-z, 0-9, _; starting with a letter)")
+    cls = spec.setdefault("class", "ChestOfDrawers")
+    cls = spec["class"] = cls[3:] if cls.startswith("rh:") else cls
+    if not _CLASS_NAME.match(cls):
+        errors.append(f"class: {cls!r} is not an rh: class name (CamelCase, like ChestOfDrawers)")
+    scene = spec.get("scene_name", name)
+    if scene is not None and not _IDENTIFIER.match(scene):
+        errors.append(f"scene_name: {scene!r} is not an identifier (letters, digits, _)")
+    if errors:
+        raise ExtensionError(errors)
+    spec.setdefault("scene_name", name)
+    spec.setdefault("label", name.replace("_", " "))
+    return spec
+
+
+def _unknown_key(key: str, known: Iterable[str], *, prefix: str = "") -> str:
+    known = list(known)
+    close = difflib.get_close_matches(key[len(prefix):], known, n=1)
+    hint = f"; did you mean {prefix}{close[0]}?" if close else ""
+    return f"{key}: unknown key (known: {', '.join(prefix + k for k in known)}){hint}"
+
+
+def _dec(x: Decimal) -> str:
+    """A Turtle xsd:decimal literal: always with a decimal point, never an exponent."""
+    s = format(x, "f")
+    return s if "." in s else s + ".0"
+
+
+def _text(s: str) -> str:
+    return Literal(s).n3()
+
+
+def yaml_to_turtle(text: str, *, source: str) -> str:
+    """Turn the short YAML description of a chest of drawers into complete OWL Turtle.
+
+    ``source`` names the file in the header comment and in errors.  The joint origins are
+    derived from the dimensions as :class:`sim.chest.ChestModel` derives them, in exact
+    decimal arithmetic on the YAML's digits (so ``0.36 - 0.018 - 0.004 - 0.07`` is written
+    ``0.268``):
+
+    * drawer joint (prismatic along body x, limits [0, travel]):
+      ``(depth/2, 0, height - wall - clearance - drawer height/2)``;
+    * handle joint (fixed, in the drawer): ``x = standoff + thickness/2``, roll ``-pi/2``
+      (handle frame convention: z along the bar, x out of the drawer front);
+    * handle_rest joint (fixed, in the body): the handle joint's pose with the drawer closed.
+
+    Raises :class:`ExtensionError` listing every problem of the YAML.
+    """
+    try:
+        spec = _read_yaml_spec(text)
+    except ExtensionError as e:
+        raise ExtensionError(e.errors, source=source) from None
+    return _chest_turtle(spec, source=source)
+
+
+def _chest_turtle(spec: dict, *, source: str) -> str:
+    o, b, d, h = spec["object"], spec["body"], spec["drawer"], spec["handle"]
+    two = Decimal(2)
+    front_x = b["depth"] / two
+    drawer_z = b["height"] - b["wall_thickness"] - d["clearance"] - d["height"] / two
+    handle_x = h["standoff"] + h["thickness"] / two
+    rest_x = front_x + handle_x
+    description = spec.get("description")
+    origin = " ".join(str(source).split())  # one line, whatever the path holds
+    v = {k: _dec(x) for k, x in {
+        "width": b["width"], "depth": b["depth"], "height": b["height"], "wall": b["wall_thickness"],
+        "dh": d["height"], "gap": d["clearance"], "mass": d["mass"], "travel": d["travel"],
+        "resistance": d["resistance"], "hl": h["length"], "ht": h["thickness"],
+        "hs": h["standoff"], "hf": h["friction"], "front_x": front_x, "drawer_z": drawer_z,
+        "handle_x": handle_x, "rest_x": rest_x}.items()}
+    desc_line = f"    rh:description {_text(description)} ;\n" if description else ""
+    return f"""\
+# {o}: generated by `robohow kb add` (ontology/extension.py) from {origin}
+@prefix rh:   <https://robohow.invalid/ontology#> .
+@prefix owl:  <http://www.w3.org/2002/07/owl#> .
+@prefix rdfs: <http://www.w3.org/2000/01/rdf-schema#> .
+@prefix xsd:  <http://www.w3.org/2001/XMLSchema#> .
+
+<https://robohow.invalid/ontology/layer/{o}> a owl:Ontology ;
+    owl:imports <https://robohow.invalid/ontology> ;
+    rdfs:label {_text(spec["label"])} .
+
+rh:{o} a owl:NamedIndividual, rh:{spec["class"]} ;
+    rdfs:label {_text(spec["label"])} ;
+{desc_line}    rh:sceneName {_text(spec["scene_name"])} ;
+    rh:width {v["width"]} ; rh:depth {v["depth"]} ; rh:height {v["height"]} ;
+    rh:rootLink rh:{o}_body ;
+    rh:hasLink rh:{o}_body, rh:{o}_drawer, rh:{o}_handle, rh:{o}_handle_rest ;
+    rh:hasPart rh:{o}_body, rh:{o}_drawer ;
+    rh:hasJoint rh:{o}_drawer_joint, rh:{o}_handle_joint, rh:{o}_handle_rest_joint ;
+    rh:hasFeature rh:{o}_handle_point, rh:{o}_handle_axis, rh:{o}_handle_normal,
+                  rh:{o}_handle_rest_point, rh:{o}_opening_axis, rh:{o}_drawer_front .
+
+rh:{o}_body a owl:NamedIndividual, rh:Body ;
+    rdfs:comment "The carcass. Origin at the centre of its bottom face, x out of the front face (front at x = depth/2), z up." ;
+    rh:linkName "body" ;
+    rh:width {v["width"]} ; rh:depth {v["depth"]} ; rh:height {v["height"]} ; rh:wallThickness {v["wall"]} .
+rh:{o}_drawer a owl:NamedIndividual, rh:Drawer ;
+    rdfs:comment "The top drawer. Origin at the centre of the drawer front's outer face (flush with the carcass front when closed)." ;
+    rh:linkName "drawer" ;
+    rh:hasPart rh:{o}_handle ;
+    rh:height {v["dh"]} ; rh:clearance {v["gap"]} ; rh:mass {v["mass"]} .
+rh:{o}_handle a owl:NamedIndividual, rh:Handle ;
+    rdfs:comment "The bar handle: origin at the centre of the bar, z along the bar (body +y), x out of the drawer front (body +x), y = z x x (body -z)." ;
+    rh:linkName "handle" ;
+    rh:length {v["hl"]} ; rh:thickness {v["ht"]} ; rh:standoff {v["hs"]} ; rh:friction {v["hf"]} .
+rh:{o}_handle_rest a owl:NamedIndividual, rh:ReferenceFrame ;
+    rdfs:comment "Fixed to the body, coincides with the handle frame when the drawer is closed; x is the opening direction." ;
+    rh:linkName "handle_rest" .
+
+rh:{o}_drawer_joint a owl:NamedIndividual, rh:PrismaticJoint ;
+    rh:jointName "drawer_joint" ;
+    rh:parentLink rh:{o}_body ; rh:childLink rh:{o}_drawer ;
+    rh:x {v["front_x"]} ; rh:y 0.0 ; rh:z {v["drawer_z"]} ; rh:roll 0.0 ; rh:pitch 0.0 ; rh:yaw 0.0 ;
+    rh:dx 1.0 ; rh:dy 0.0 ; rh:dz 0.0 ;
+    rh:lowerLimit 0.0 ; rh:upperLimit {v["travel"]} ; rh:resistance {v["resistance"]} ;
+    rdfs:comment "Value = opening [m]; origin = (depth/2, 0, height - wall - clearance - drawer height/2)." .
+rh:{o}_handle_joint a owl:NamedIndividual, rh:FixedJoint ;
+    rh:jointName "handle_joint" ;
+    rh:parentLink rh:{o}_drawer ; rh:childLink rh:{o}_handle ;
+    rh:x {v["handle_x"]} ; rh:y 0.0 ; rh:z 0.0 ; rh:roll -{HALF_PI} ; rh:pitch 0.0 ; rh:yaw 0.0 ;
+    rdfs:comment "origin x = standoff + thickness/2." .
+rh:{o}_handle_rest_joint a owl:NamedIndividual, rh:FixedJoint ;
+    rh:jointName "handle_rest_joint" ;
+    rh:parentLink rh:{o}_body ; rh:childLink rh:{o}_handle_rest ;
+    rh:x {v["rest_x"]} ; rh:y 0.0 ; rh:z {v["drawer_z"]} ; rh:roll -{HALF_PI} ; rh:pitch 0.0 ; rh:yaw 0.0 .
+
+rh:{o}_handle_point a owl:NamedIndividual, rh:PointFeature ;
+    rh:hasRole rh:HandlePoint ; rh:locatedIn rh:{o}_handle ; rh:x 0.0 ; rh:y 0.0 ; rh:z 0.0 .
+rh:{o}_handle_axis a owl:NamedIndividual, rh:LineFeature ;
+    rh:hasRole rh:HandleAxis ; rh:locatedIn rh:{o}_handle ;
+    rh:x 0.0 ; rh:y 0.0 ; rh:z 0.0 ; rh:dx 0.0 ; rh:dy 0.0 ; rh:dz 1.0 .
+rh:{o}_handle_normal a owl:NamedIndividual, rh:VersorFeature ;
+    rh:hasRole rh:HandleNormal ; rh:locatedIn rh:{o}_handle ; rh:dx 1.0 ; rh:dy 0.0 ; rh:dz 0.0 .
+rh:{o}_handle_rest_point a owl:NamedIndividual, rh:PointFeature ;
+    rh:hasRole rh:HandleRestPoint ; rh:locatedIn rh:{o}_handle_rest ; rh:x 0.0 ; rh:y 0.0 ; rh:z 0.0 .
+rh:{o}_opening_axis a owl:NamedIndividual, rh:LineFeature ;
+    rh:hasRole rh:OpeningAxis ; rh:locatedIn rh:{o}_handle_rest ;
+    rh:x 0.0 ; rh:y 0.0 ; rh:z 0.0 ; rh:dx 1.0 ; rh:dy 0.0 ; rh:dz 0.0 .
+rh:{o}_drawer_front a owl:NamedIndividual, rh:PlaneFeature ;
+    rh:hasRole rh:FrontPlane ; rh:locatedIn rh:{o}_drawer ;
+    rh:x 0.0 ; rh:y 0.0 ; rh:z 0.0 ; rh:dx 1.0 ; rh:dy 0.0 ; rh:dz 0.0 .
+"""
+
+
+# ------------------------------------------------------------------------------------------
+# structural checks
+# ------------------------------------------------------------------------------------------
+def check_object_graph(new: Graph, base: KnowledgeBase) -> list[str]:
+    """The structural problems of the objects described in ``new``, one message each.
+
+    ``base`` is the knowledge base the file is added to (shipped files + layer, reasoned):
+    its graph gives the vocabulary (classes, roles, property ranges), the names already
+    taken, and the feature roles the tasks need (``rh:requiresRole``, inferred).  An
+    empty list means the file may go to HermiT.  The rules:
+
+    * at least one ``rh:Object``, named ``rh:<lower_case>``; every subject of the file new
+      to the knowledge base (a file adds, it does not edit); no unknown classes;
+    * ``rh:sceneName``: one, an identifier, not ``robot``/``world``, not another object's;
+    * ``rh:rootLink`` among ``rh:hasLink``; each link of a link class, with a ``rh:linkName``
+      unique within the object; links, joints and features described in the file and
+      listed by their object;
+    * joints: exactly one of ``rh:PrismaticJoint``/``rh:RevoluteJoint``/``rh:FixedJoint``,
+      a unique ``rh:jointName``, parent and child among the object's links, an origin
+      (x y z; rpy default 0); movable ones a unit axis and ``lowerLimit < upperLimit``;
+      the joints make a tree rooted at the root link;
+    * features: one feature type, one known ``rh:FeatureRole``, ``rh:locatedIn`` a link of
+      the object, the coordinates the type needs, unit directions (within 1e-6); at most
+      one feature per role, and exactly one for every role that the tasks for the object's
+      class need (tasks whose ``rh:defaultObject`` is of that class or a superclass of it;
+      roles that the task's ``rh:usesObject`` objects play excepted);
+    * literals in the declared range of their property (numbers ``xsd:decimal``, not
+      ``2e-1``), IRIs for object properties.
+    """
+    return _Checker(new, base.graph).run()
+
+
+class _Checker:
+    """One pass of :func:`check_object_graph` over a new graph ``g`` against ``base``."""
+
+    def __init__(self, g: Graph, base: Graph):
+        self.g, self.base = g, base
+        self.errors: list[str] = []
+        both = (base, g)
+        self.classes = {c for gr in both for c in gr.subjects(RDF.type, OWL.Class)
+                        if isinstance(c, URIRef)}
+        self.supers: dict[Node, set[Node]] = defaultdict(set)
+        for gr in both:
+            for c, d in gr.subject_objects(RDFS.subClassOf):
+                if isinstance(c, URIRef) and isinstance(d, URIRef):
+                    self.supers[c].add(d)
+        self.roles = {r for gr in both for r in gr.subjects(RDF.type, RH.FeatureRole)}
+        self.ranges = {p: r for p, r in base.subject_objects(RDFS.range) if isinstance(r, URIRef)}
+        self.object_props = set(base.subjects(RDF.type, OWL.ObjectProperty))
+        self.data_props = set(base.subjects(RDF.type, OWL.DatatypeProperty))
+        self._up: dict[Node, set[Node]] = {}
+
+    # --- helpers -------------------------------------------------------------------------
+    def err(self, message: str) -> None:
+        self.errors.append(message)
+
+    def short(self, node: Node) -> str:
+        """``rh:chest_body``, ``xsd:decimal``, ``"2e-1"^^xsd:double``."""
+        if isinstance(node, (URIRef, Literal)):
+            return node.n3(_NAMES.namespace_manager)
+        return str(node)
+
+    def shorts(self, nodes: Iterable[Node]) -> str:
+        return ", ".join(sorted(self.short(n) for n in nodes))
+
+    def up(self, c: Node) -> set[Node]:
+        """``c`` and all its named superclasses (base + new graph)."""
+        if c not in self._up:
+            seen, todo = {c}, [c]
+            while todo:
+                for d in self.supers.get(todo.pop(), ()):
+                    if d not in seen:
+                        seen.add(d)
+                        todo.append(d)
+            self._up[c] = seen
+        return self._up[c]
+
+    def is_a(self, individual: Node, cls: Node, graph: Optional[Graph] = None) -> bool:
+        gr = self.g if graph is None else graph
+        return any(cls in self.up(t) for t in gr.objects(individual, RDF.type))
+
+    def one(self, s: Node, p: URIRef, *, required: bool = True) -> Optional[Node]:
+        values = sorted(set(self.g.objects(s, p)), key=str)
+        if not values:
+            if required:
+                self.err(f"{self.short(s)}: {self.short(p)} missing")
+            return None
+        if len(values) > 1:
+            self.err(f"{self.short(s)}: {len(values)} values for {self.short(p)} "
+                     f"({', '.join(self.short(v) for v in values)}), one expected")
+            return None
+        return values[0]
+
+    def number(self, s: Node, p: URIRef, *, required: bool = True) -> Optional[float]:
+        """The numeric value of ``s p``; ill-typed literals are reported by :meth:`literals`."""
+        v = self.one(s, p, required=required)
+        if v is None:
+            return None
+        if isinstance(v, Literal) and v.datatype in _NUMERIC and v.ill_typed is not True:
+            return float(v.toPython())
+        if p not in self.ranges:  # no declared range: nobody else reports it
+            self.err(f"{self.short(s)} {self.short(p)} {self.short(v)}: not a number")
+        return None
+
+    def unit_vector(self, s: Node, what: str) -> None:
+        """dx dy dz of ``s`` present and of unit norm (``what``: 'a versor', ...)."""
+        d = [self.number(s, p) for p in _DXYZ]
+        if None in d:
+            return
+        norm = math.sqrt(sum(c * c for c in d))
+        if abs(norm - 1.0) > UNIT_TOLERANCE:
+            self.err(f"{self.short(s)}: {what} must have unit norm, this one has norm {norm:.6g} "
+                     f"(dx dy dz = {' '.join(f'{c:g}' for c in d)})")
+
+    def did_you_mean(self, node: Node, candidates: Iterable[Node]) -> str:
+        names = {self.short(c): c for c in candidates}
+        close = difflib.get_close_matches(self.short(node), list(names), n=1, cutoff=0.7)
+        return f"; did you mean {close[0]}?" if close else ""
+
+    # --- the checks ----------------------------------------------------------------------
+    def run(self) -> list[str]:
+        objects = sorted((s for s in set(self.g.subjects(RDF.type, None))
+                          if isinstance(s, URIRef) and self.is_a(s, RH.Object)), key=str)
+        self.literals()
+        self.new_names(objects)
+        if not objects:
+            self.err("the file describes no rh:Object (an individual whose class is rh:Object "
+                     "or a subclass, such as rh:ChestOfDrawers)")
+        owned: set[Node] = set()
+        scene_names: dict[str, Node] = {str(n): o for o, n in self.base.subject_objects(RH.sceneName)}
+        for obj in objects:
+            owned |= self.check_object(obj, scene_names)
+        self.unknown_classes(skip=owned)
+        if objects:  # without one, every part is an orphan: the message above says it all
+            self.orphans(owned | set(objects))
+        return list(dict.fromkeys(self.errors))  # one message per problem, in order
+
+    def parts(self, obj: Node) -> set[Node]:
+        """The links, joints and features the new graph lists for ``obj``."""
+        return {v for p in (RH.hasLink, RH.rootLink, RH.hasJoint, RH.hasFeature)
+                for v in self.g.objects(obj, p)}
+
+    def literals(self) -> None:
+        """Numbers must be xsd:decimal-compatible (and so on: every declared data range)."""
+        for s, p, o in sorted(self.g, key=lambda t: tuple(map(str, t))):
+            if p in self.object_props and isinstance(o, Literal):
+                self.err(f"{self.short(s)} {self.short(p)} {self.short(o)}: must be an IRI "
+                         "(rh:name), not a literal")
+            if not isinstance(o, Literal) or p not in self.data_props or p not in self.ranges:
+                continue
+            rng = self.ranges[p]
+            if not _in_range(o, rng):
+                hint = (" (write 0.2, not 2e-1: OWL keeps xsd:double apart from xsd:decimal)"
+                        if o.datatype in (XSD.double, XSD.float) and rng == XSD.decimal else "")
+                self.err(f"{self.short(s)} {self.short(p)} {self.short(o)}: not an "
+                         f"{self.short(rng)}{hint}")
+
+    def new_names(self, objects: list[URIRef]) -> None:
+        """Everything the file describes must be new: it adds to the KB, it does not edit it."""
+        taken = sorted((s for s in set(self.g.subjects()) if isinstance(s, URIRef)
+                        and (s, None, None) in self.base
+                        and (s, RDF.type, OWL.Ontology) not in self.g), key=str)
+        covered: set[Node] = set()
+        for obj in objects:
+            if obj in taken:
+                self.err(f"{self.short(obj)}: an object of this name is already in the knowledge "
+                         "base; pick a new name (or remove the stored file to replace it)")
+                covered |= {obj} | self.parts(obj)
+        rest = [s for s in taken if s not in covered]
+        if rest:
+            shown = ", ".join(self.short(s) for s in rest[:6])
+            more = f" and {len(rest) - 6} more" if len(rest) > 6 else ""
+            self.err(f"{shown}{more}: {'this name is' if len(rest) == 1 else 'these names are'} "
+                     "already used in the knowledge base; a new file must use new names")
+
+    def check_object(self, obj: URIRef, scene_names: dict[str, Node]) -> set[Node]:
+        """Check one object; return its links, joints and features."""
+        name = self.short(obj)
+        if not str(obj).startswith(str(RH)) or not _OBJECT_NAME.match(str(obj)[len(str(RH)):]):
+            self.err(f"{name}: an object's name must be rh:<lower_case_name> (a-z, 0-9, _), "
+                     "the name used on the command line")
+        scene = self.one(obj, RH.sceneName)
+        if scene is not None:
+            s = str(scene)
+            if not _IDENTIFIER.match(s):
+                self.err(f"{name}: rh:sceneName {s!r} is not an identifier (letters, digits, _)")
+            elif s in RESERVED_SCENE_NAMES:
+                self.err(f"{name}: rh:sceneName {s!r} is reserved (task programs use "
+                         f"{'/'.join(RESERVED_SCENE_NAMES)} frames)")
+            elif s in scene_names and scene_names[s] != obj:
+                self.err(f"{name}: rh:sceneName {s!r} is already used by {self.short(scene_names[s])}")
+            else:
+                scene_names[s] = obj
+
+        links = self.members(obj, "link", RH.hasLink, RH.rootLink)
+        joints = self.members(obj, "joint", RH.hasJoint)
+        features = self.members(obj, "feature", RH.hasFeature)
+        if not links:
+            self.err(f"{name}: no links (rh:hasLink)")
+        root = self.one(obj, RH.rootLink)
+        if root is not None and root not in set(self.g.objects(obj, RH.hasLink)):
+            self.err(f"{name}: its rh:rootLink {self.short(root)} is not among its rh:hasLink")
+        for holder in sorted({obj, *links}, key=str):
+            for part in self.g.objects(holder, RH.hasPart):
+                if part not in links:
+                    self.err(f"{self.short(holder)}: rh:hasPart {self.short(part)} is not a link "
+                             f"of {name} (rh:hasLink)")
+
+        self.check_links(obj, links)
+        children = self.check_joints(obj, links, joints)
+        if root is not None:
+            self.check_tree(obj, root, links, children)
+        self.check_features(obj, links, features)
+        self.required_roles(obj, features)
+        return links | joints | features
+
+    def members(self, obj: URIRef, kind: str, *props: URIRef) -> set[Node]:
+        """The object's links / joints / features that this file describes (others reported)."""
+        out = set()
+        for m in sorted({m for p in props for m in self.g.objects(obj, p)}, key=str):
+            if (m, RDF.type, None) in self.g:
+                out.add(m)
+            else:
+                self.err(f"{self.short(m)}: listed as a {kind} of {self.short(obj)} but not "
+                         "described in this file (it needs at least its class)")
+        return out
+
+    def check_links(self, obj: URIRef, links: set[Node]) -> None:
+        names: dict[str, Node] = {}
+        for link in sorted(links, key=str):
+            if not (self.is_a(link, RH.ObjectPart) or self.is_a(link, RH.ReferenceFrame)):
+                self.err(f"{self.short(link)}: a link needs a link class, a subclass of rh:ObjectPart "
+                         "(rh:Body, rh:Drawer, rh:Handle, ...) or rh:ReferenceFrame")
+            ln = self.one(link, RH.linkName)
+            if ln is None:
+                continue
+            s = str(ln)
+            if not _IDENTIFIER.match(s):
+                self.err(f"{self.short(link)}: rh:linkName {s!r} is not an identifier (letters, digits, _)")
+            elif s in names:
+                self.err(f"{self.short(link)}: rh:linkName {s!r} is also the name of "
+                         f"{self.short(names[s])}; link names must be unique within {self.short(obj)}")
+            else:
+                names[s] = link
+
+    def check_joints(self, obj: URIRef, links: set[Node], joints: set[Node]) -> dict[Node, list[Node]]:
+        """Check the joints; return ``{child link: [joints]}`` for the tree check."""
+        children: dict[Node, list[Node]] = defaultdict(list)
+        names: dict[str, Node] = {}
+        known = self.shorts(JOINT_TYPES)
+        for joint in sorted(joints, key=str):
+            j = self.short(joint)
+            types = set(self.g.objects(joint, RDF.type)) - {OWL.NamedIndividual, RH.Joint}
+            kinds = types & set(JOINT_TYPES)
+            for t in sorted(types - kinds, key=str):
+                self.err(f"{j}: joint type {self.short(t)} unknown (known: {known})"
+                         f"{self.did_you_mean(t, JOINT_TYPES)}")
+            if not types:
+                self.err(f"{j}: no joint type (known: {known})")
+            elif len(kinds) > 1:
+                self.err(f"{j}: {len(kinds)} joint types ({self.shorts(kinds)}); a joint has exactly one")
+            jn = self.one(joint, RH.jointName)
+            if jn is not None:
+                if str(jn) in names:
+                    self.err(f"{j}: rh:jointName {str(jn)!r} is also the name of "
+                             f"{self.short(names[str(jn)])}; joint names must be unique within "
+                             f"{self.short(obj)}")
+                names[str(jn)] = joint
+            parent, child = self.one(joint, RH.parentLink), self.one(joint, RH.childLink)
+            for role, link in (("parent", parent), ("child", child)):
+                if link is not None and link not in links:
+                    self.err(f"{j}: its {role} link {self.short(link)} is not a link of {self.short(obj)}")
+            if parent is not None and parent == child:
+                self.err(f"{j}: parent and child are the same link {self.short(parent)}")
+            if child is not None:
+                children[child].append(joint)
+            for p in _XYZ:
+                self.number(joint, p)
+            for p in (RH.roll, RH.pitch, RH.yaw):
+                self.number(joint, p, required=False)  # URDF default: 0
+            if kinds and kinds <= {RH.PrismaticJoint, RH.RevoluteJoint}:
+                self.unit_vector(joint, "a joint axis")
+                lo, hi = self.number(joint, RH.lowerLimit), self.number(joint, RH.upperLimit)
+                if lo is not None and hi is not None and not lo < hi:
+                    self.err(f"{j}: rh:lowerLimit {lo:g} must be less than rh:upperLimit {hi:g}")
+                self.number(joint, RH.resistance, required=False)
+        return children
+
+    def check_tree(self, obj: URIRef, root: Node, links: set[Node],
+                   children: dict[Node, list[Node]]) -> None:
+        """The joints make a tree over the links, rooted at the root link."""
+        ok = True
+        for link in sorted(links, key=str):
+            parents = children.get(link, [])
+            if link == root and parents:
+                self.err(f"{self.short(link)}: the root link of {self.short(obj)} is the child of "
+                         f"{self.shorts(parents)}; the root has no parent joint")
+                ok = False
+            elif link != root and len(parents) != 1:
+                held = f"{len(parents)} joints ({self.shorts(parents)})" if parents else "no joint"
+                self.err(f"{self.short(link)}: the child of {held}; every link but the root "
+                         "needs exactly one joint from its parent")
+                ok = False
+        if not ok:
+            return
+        reached, todo = {root}, [root]
+        edges = defaultdict(list)
+        for child in links - {root}:
+            edges[self.g.value(children[child][0], RH.parentLink)].append(child)
+        while todo:
+            for c in edges.get(todo.pop(), ()):
+                if c not in reached:
+                    reached.add(c)
+                    todo.append(c)
+        for link in sorted(links - reached, key=str):
+            self.err(f"{self.short(link)}: not connected to the root link {self.short(root)} by joints")
+
+    def check_features(self, obj: URIRef, links: set[Node], features: set[Node]) -> None:
+        known = self.shorts(FEATURE_TYPES)
+        for feature in sorted(features, key=str):
+            f = self.short(feature)
+            types = set(self.g.objects(feature, RDF.type)) - {OWL.NamedIndividual, RH.GeometricFeature}
+            kinds = types & set(FEATURE_TYPES)
+            for t in sorted(types - kinds, key=str):
+                self.err(f"{f}: feature type {self.short(t)} unknown (known: {known})"
+                         f"{self.did_you_mean(t, FEATURE_TYPES)}")
+            if not types:
+                self.err(f"{f}: no feature type (known: {known})")
+            elif len(kinds) > 1:
+                self.err(f"{f}: {len(kinds)} feature types ({self.shorts(kinds)}); a feature has exactly one")
+            role = self.one(feature, RH.hasRole)
+            if role is not None and role not in self.roles:
+                self.err(f"{f}: rh:hasRole {self.short(role)} is not a known rh:FeatureRole"
+                         f"{self.did_you_mean(role, self.roles)}")
+            where = self.one(feature, RH.locatedIn)
+            if where is not None and where not in links:
+                self.err(f"{f}: rh:locatedIn {self.short(where)} is not a link of {self.short(obj)}")
+            if len(kinds) == 1:
+                (kind,) = kinds
+                coords, direction = _FEATURE_COORDS[kind]
+                for p in coords:
+                    if direction is None or p not in _DXYZ:
+                        self.number(feature, p)
+                if direction is not None:
+                    self.unit_vector(feature, direction)
+
+    def required_roles(self, obj: URIRef, features: set[Node]) -> None:
+        """One feature per role, and every role the tasks for the object's class need."""
+        players: dict[Node, list[Node]] = defaultdict(list)
+        for feature in features:
+            for role in self.g.objects(feature, RH.hasRole):
+                players[role].append(feature)
+        for role, fs in sorted(players.items(), key=lambda kv: str(kv[0])):
+            if len(fs) > 1:
+                self.err(f"{self.short(obj)}: {len(fs)} features play {self.short(role)} "
+                         f"({self.shorts(fs)}); an object has at most one feature per role")
+        for role, task, cls in self.needed_roles(obj):
+            if role not in players:
+                self.err(f"{self.short(obj)}: no feature plays {self.short(role)}, which "
+                         f"{self.short(task)} needs (the task for {self.short(cls)} objects)")
+
+    def needed_roles(self, obj: URIRef) -> list[tuple[Node, Node, Node]]:
+        """``(role, task, class)``: feature roles of the tasks whose default object has the
+        new object's class (or a superclass of it), less those the task's other objects play."""
+        b, out = self.base, []
+        for task, default in sorted(b.subject_objects(RH.defaultObject), key=str):
+            for cls in self.specific_classes(default):
+                if not self.is_a(obj, cls):
+                    continue
+                others = {b.value(f, RH.hasRole) for o in b.objects(task, RH.usesObject)
+                          for f in b.objects(o, RH.hasFeature)}
+                for role in sorted(set(b.objects(task, RH.requiresRole)), key=str):
+                    if (role, RDF.type, RH.FeatureRole) in b and role not in others:
+                        out.append((role, task, cls))
+        return list(dict.fromkeys(out))
+
+    def specific_classes(self, individual: Node) -> list[Node]:
+        """The most specific named, non-defined object classes of a base individual
+        (``rh:ChestOfDrawers`` for the chest, not ``rh:Furniture`` nor ``rh:PullOpenable``)."""
+        types = {t for t in self.base.objects(individual, RDF.type)
+                 if isinstance(t, URIRef) and RH.Object in self.up(t) and t != RH.Object
+                 and (t, OWL.equivalentClass, None) not in self.base}
+        return sorted((t for t in types if not any(u != t and t in self.up(u) for u in types)), key=str)
+
+    def unknown_classes(self, *, skip: set[Node]) -> None:
+        for s, t in sorted(self.g.subject_objects(RDF.type), key=str):
+            if s in skip or not isinstance(t, URIRef):
+                continue
+            if str(t).startswith((str(OWL), str(RDFS), str(RDF))) or t in self.classes:
+                continue
+            self.err(f"{self.short(s)}: class {self.short(t)} unknown (not in the knowledge base, "
+                     f"not declared in this file){self.did_you_mean(t, self.classes)}")
+
+    def orphans(self, owned: set[Node]) -> None:
+        """Links, joints and features must belong to an object (likely a missing rh:has...)."""
+        for kind, cls, prop in (("link", RH.Link, "rh:hasLink"), ("joint", RH.Joint, "rh:hasJoint"),
+                                ("feature", RH.GeometricFeature, "rh:hasFeature")):
+            for s in sorted(set(self.g.subjects(RDF.type, None)), key=str):
+                if s not in owned and isinstance(s, URIRef) and self.is_a(s, cls):
+                    self.err(f"{self.short(s)}: a {kind} that no object of this file lists ({prop})")
+
+
+# ------------------------------------------------------------------------------------------
+# adding a file to the layer
+# ------------------------------------------------------------------------------------------
+_TURTLE, _RDFXML, _YAML = (".ttl",), (".owl", ".rdf", ".xml"), (".yaml", ".yml")
+
+
+def _parse_error(e: Exception) -> str:
+    """rdflib's parse errors with their line number when rdflib gives one."""
+    lines = getattr(e, "lines", None)  # notation3.BadSyntax: 0-based line
+    why = getattr(e, "_why", None)
+    if lines is not None and why:
+        return f"line {lines + 1}: {why}"
+    if hasattr(e, "getLineNumber"):  # SAXParseException (RDF/XML)
+        return f"line {e.getLineNumber()}, column {e.getColumnNumber()}: {e.getMessage()}"
+    return " ".join(str(e).split())
+
+
+def _to_turtle(path: Path) -> tuple[str, Graph]:
+    """The file as Turtle text, and its graph."""
+    suffix = path.suffix.lower()
+    if suffix not in _TURTLE + _RDFXML + _YAML:
+        raise ExtensionError([f"unsupported file type {path.suffix!r}: use .ttl (Turtle), "
+                              ".owl/.rdf (RDF/XML) or .yaml/.yml (the short form)"], source=str(path))
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except OSError as e:
+        raise ExtensionError([f"cannot read: {e.strerror or e}"], source=str(path)) from None
+    except UnicodeDecodeError as e:
+        raise ExtensionError([f"not UTF-8 text: {e.reason} at byte {e.start}"], source=str(path)) from None
+    if suffix in _YAML:
+        text = yaml_to_turtle(text, source=str(path))
+    elif suffix in _RDFXML:
+        g = Graph()
+        try:
+            g.parse(data=text, format="xml", publicID=path.resolve().as_uri())
+        except Exception as e:  # SAX and rdflib errors
+            raise ExtensionError([f"not valid RDF/XML: {_parse_error(e)}"], source=str(path)) from None
+        g.bind("rh", RH)
+        text = g.serialize(format="turtle")
+    g = Graph()
+    try:
+        g.parse(data=text, format="turtle", publicID=path.resolve().as_uri())
+    except Exception as e:  # rdflib raises BadSyntax and others
+        raise ExtensionError([f"not valid Turtle: {_parse_error(e)}"], source=str(path)) from None
+    return text, g
+
+
+def _object_names(g: Graph, base: KnowledgeBase) -> list[str]:
+    checker = _Checker(g, base.graph)
+    return sorted(KnowledgeBase.name(s) for s in set(g.subjects(RDF.type, None))
+                  if isinstance(s, URIRef) and checker.is_a(s, RH.Object))
+
+
+def add_object(path: PathLike, *, layer_dir: Optional[PathLike] = None,
+               cache_dir: Optional[PathLike] = None) -> AddResult:
+    """Check the object description ``path`` and store it in the user layer.
+
+    ``path``: Turtle (``.ttl``), RDF/XML (``.owl``/``.rdf``) or the short YAML form
+    (``.yaml``/``.yml``).  ``layer_dir`` defaults to :func:`default_layer_dir`,
+    ``cache_dir`` (HermiT's results) to :func:`ontology.kb.default_cache_dir`.
+
+    The file is parsed, checked by :func:`check_object_graph` against the shipped files +
+    the layer, and reasoned over by HermiT together with them; only then is its Turtle
+    written to ``<layer_dir>/<object>.ttl`` (a temporary file in the same directory,
+    then ``os.replace``).  Raises :class:`ExtensionError` before anything is written;
+    :class:`~ontology.kb.ReasonerUnavailableError` without Java.
+    """
+    source = Path(path)
+    text, graph = _to_turtle(source)
+    layer = Path(layer_dir) if layer_dir is not None else default_layer_dir()
+    existing = layer_files(layer)
+    base = KnowledgeBase.load([*SHIPPED_FILES, *existing], cache_dir=cache_dir)
+
+    errors = check_object_graph(graph, base)
+    names = _object_names(graph, base)
+    target = layer / f"{names[0]}.ttl" if names else None
+    if target is not None and target.exists() and not errors:  # e.g. a hand-made layer file
+        errors.append(f"{target}: the layer already has a file of this name; remove it first "
+                      "to replace it")
+    if errors:
+        raise ExtensionError(errors, source=str(source))
+
+    with tempfile.TemporaryDirectory(prefix="robohow_kb_add_") as tmp:
+        candidate = Path(tmp) / target.name
+        candidate.write_text(text, encoding="utf-8")
+        try:
+            kb = KnowledgeBase.load([*SHIPPED_FILES, *existing, candidate], cache_dir=cache_dir)
+        except InconsistentKnowledgeBaseError as e:
+            causes = e.causes or [str(e).split(": ", 1)[-1]]
+            raise ExtensionError([f"HermiT finds the knowledge base inconsistent with this file: {c}"
+                                  for c in causes], source=str(source)) from None
+        except ReasonerUnavailableError:
+            raise  # not the file's fault
+        except KnowledgeBaseError as e:
+            raise ExtensionError([str(e).replace(str(candidate), str(source))],
+                                 source=str(source)) from None
+
+    _write_atomically(target, text)
+    # the graph is the one HermiT just produced; only the file list changes
+    kb = dataclasses.replace(kb, paths=tuple([*SHIPPED_FILES, *layer_files(layer)]))
+    return AddResult(objects=names, path=target, kb=kb)
+
+
+def _write_atomically(target: Path, text: str) -> None:
+    """Write ``text`` to ``target`` via a temporary file in the same directory + os.replace,
+    so that a reader of the layer never sees half a file."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.stem}-", suffix=".tmp", dir=target.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
