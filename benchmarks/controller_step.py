@@ -213,7 +213,7 @@ def bench_drawer_s1(n: int, rng) -> dict:
     desc = robot_description("panda")
     kin = RobotKinematics(desc.urdf_path(), controlled_joints=list(desc.controlled_joints), mimic=desc.mimic,
                           aliases={k: FrameAlias(*v) for k, v in desc.frames.items()})
-    program = load_program(ROOT / "planner" / "programs" / "drawer.json")
+    program = load_program(ROOT / "tests" / "data" / "drawer_program.json")
     handle_R = np.column_stack([[-1, 0, 0], [0, 0, 1], [0, 1, 0]])  # x toward the robot, z along world y
     lo, hi = (np.asarray(v) for v in desc.handle_reach)
     handle = 0.5 * (lo + hi)

@@ -28,7 +28,7 @@ import time
 from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Optional, Sequence, Union
+from typing import Callable, Iterable, Optional, Sequence, Union
 
 import rdflib
 from rdflib import OWL, RDF, RDFS, XSD, BNode, Graph, Literal, Namespace, URIRef
@@ -432,14 +432,16 @@ class KnowledgeBase:
 
     @classmethod
     def load(cls, paths: Optional[Iterable[PathLike]] = None, *,
-             cache_dir: Optional[PathLike] = None, reason: bool = True) -> "KnowledgeBase":
+             cache_dir: Optional[PathLike] = None, reason: bool = True,
+             progress: Optional[Callable[[str], None]] = None) -> "KnowledgeBase":
         """Load ``paths`` (default: the shipped ontology files) and reason over them.
 
         With ``reason`` the inferred graph is read from ``cache_dir`` (default
         :func:`default_cache_dir`) when the same file contents were reasoned over before,
         else HermiT runs and the result is cached.  Raises :class:`KnowledgeBaseError`
         for unreadable or malformed files, :class:`InconsistentKnowledgeBaseError` and
-        :class:`ReasonerUnavailableError`.
+        :class:`ReasonerUnavailableError`.  ``progress`` is told when the reasoner has to
+        run (a few seconds).
         """
         t0 = time.perf_counter()
         files = tuple(Path(p) for p in (SHIPPED_FILES if paths is None else paths))
@@ -464,6 +466,9 @@ class KnowledgeBase:
                 return cls(g, files, True, True, time.perf_counter() - t0, cache_file)
 
         asserted = _parse(contents)
+        if progress is not None:
+            progress(f"reasoning over {len(files)} knowledge-base files with HermiT "
+                     "(once per change of the files; a few seconds)")
         try:
             inferred = _hermit(asserted)
         except _InconsistentSignal:

@@ -45,28 +45,20 @@ def cmd_schema(args) -> int:
 
 def cmd_run(args) -> int:
     from planner import outputs
-    from planner.runner import SCENES, RunConfig, RunError, default_program_path, run_program
+    from planner.kb_cli import resolve_run
+    from planner.runner import RunConfig, RunError, run_program
 
-    if args.scene not in SCENES:
-        _err(f"unknown scene {args.scene!r} (known: {', '.join(SCENES)})")
-        return EXIT_BAD_INPUT
-    program_path = Path(args.program) if args.program else default_program_path(args.scene)
-    try:
-        program = load_program(program_path)
-    except ProgramError as exc:
-        _report(exc, program_path)
-        return EXIT_BAD_INPUT
-    from sim.robots import ROBOTS
-
-    if args.robot not in ROBOTS:
-        _err(f"unknown robot {args.robot!r} (known: {', '.join(sorted(ROBOTS))})")
-        return EXIT_BAD_INPUT
-    out = Path(args.out) if args.out else Path("runs") / f"{args.scene}-{args.robot}-seed{args.seed}-{time.strftime('%Y%m%d-%H%M%S')}"
+    code, program, details = resolve_run(args)
+    if code is not None:
+        return code
+    program_path = details["program_source"]
+    label = f"{details['task']}-{details['object']}"
+    out = Path(args.out) if args.out else Path("runs") / f"{label}-{args.robot}-seed{args.seed}-{time.strftime('%Y%m%d-%H%M%S')}"
     if not _creatable(out):
         _err(f"cannot create output directory {out}")
         return EXIT_BAD_INPUT
-    cfg = RunConfig(scene=args.scene, robot=args.robot, seed=args.seed, gui=args.gui, video=args.video,
-                    solver=args.solver)
+    cfg = RunConfig(scene="drawer", robot=args.robot, seed=args.seed, gui=args.gui, video=args.video,
+                    solver=args.solver, chest_model=details["chest_model"], scene_name=details["scene_name"])
     try:
         result = run_program(program, cfg, progress=None if not args.quiet else (lambda m: None))
     except RunError as exc:
@@ -79,10 +71,12 @@ def cmd_run(args) -> int:
         return EXIT_BAD_INPUT
     summary = {
         "success": result.success,
-        "scene": args.scene,
+        "task": details["task"],
+        "object": details["object"],
         "robot": args.robot,
         "seed": args.seed,
-        "program": str(program_path),
+        "program": program_path,
+        "feasibility": details["feasibility"],
         "final_state": result.final_state,
         "sim_time_s": result.sim_time_s,
         "wall_time_s": result.wall_time_s,
@@ -97,9 +91,11 @@ def cmd_run(args) -> int:
         "steps_with_lower_level_dropped": result.truncated_steps,
     }
     outputs.write_summary(out / "summary.json", summary)
+    if details["program_data"] is not None:  # the program the knowledge base emitted, as run
+        (out / "program.json").write_text(json.dumps(details["program_data"], indent=2) + "\n")
     outputs.write_trace(out / "trace.csv", result.trace_header, result.trace)
     outputs.plot_expressions(out / "expressions.png", program, result.trace_header, result.trace,
-                             result.transitions, f"{program.name} on {args.robot}, {args.scene} seed {args.seed}")
+                             result.transitions, f"{program.name} on {args.robot}, {details['object']} seed {args.seed}")
     if args.video:
         outputs.write_gif(out / "run.gif", result.frames)
     path = " -> ".join([program.initial] + [tr["to"] for tr in result.transitions])
@@ -107,7 +103,9 @@ def cmd_run(args) -> int:
     print(f"{verdict}: {path} in {result.sim_time_s:.2f} s simulated ({result.wall_time_s:.1f} s wall)")
     for k, v in result.scene_values.items():
         print(f"  {k} = {v:.4f}")
-    print(f"outputs in {out}/ (summary.json, trace.csv, expressions.png{', run.gif' if args.video else ''})")
+    files = ["summary.json"] + (["program.json"] if details["program_data"] is not None else []) + [
+        "trace.csv", "expressions.png"] + (["run.gif"] if args.video else [])
+    print(f"outputs in {out}/ ({', '.join(files)})")
     return EXIT_OK if result.success else EXIT_FAILED
 
 
@@ -130,20 +128,71 @@ def _seed(text: str) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="robohow", description="Knowledge-driven robot tasks: run, validate and inspect task programs.")
-    sub = p.add_subparsers(dest="command", required=True)
+    from planner import kb_cli
 
-    r = sub.add_parser("run", help="run a scenario in simulation")
-    r.add_argument("scene", help="scenario: drawer")
-    r.add_argument("--robot", default="panda", help="robot (default panda)")
-    r.add_argument("--program", help="task program (JSON or YAML); default: the scenario's shipped program")
+    p = argparse.ArgumentParser(prog="robohow", description=(
+        "Knowledge-driven robot tasks: ask the knowledge base what a robot can do, emit the "
+        "task as a constraint-based program and run it in simulation."))
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    kb_opt = argparse.ArgumentParser(add_help=False)
+    kb_opt.add_argument("--kb", metavar="DIR", help="user knowledge-base layer (default $ROBOHOW_KB, "
+                        "else ~/.local/share/robohow/kb)")
+    task_opt = argparse.ArgumentParser(add_help=False)
+    task_opt.add_argument("task", help="task: open_drawer, operate_printer, roll_dough (robohow kb tasks)")
+    task_opt.add_argument("--object", help="object acted on (default: the task's own; robohow kb objects)")
+
+    r = sub.add_parser("run", parents=[kb_opt, task_opt], help="check feasibility, then run a task in simulation",
+                       description="Run TASK (open_drawer, or drawer for short) in simulation: the knowledge "
+                       "base checks that the robot can do it (else exit 1 with a request for help), emits its "
+                       "program and the simulation builds the object from its model.")
+    r.add_argument("--robot", default="panda", help="robot (default panda; simulated: panda, pr2)")
+    r.add_argument("--program", help="run this task program (JSON or YAML) instead of the one the knowledge base emits")
+    r.add_argument("--no-feasibility-check", action="store_true",
+                   help="run even when the knowledge base says the robot cannot (the simulation may "
+                   "measure what the real robot does not)")
     r.add_argument("--seed", type=_seed, default=0, help="scene randomisation seed, ≥ 0 (default 0)")
-    r.add_argument("--out", help="output directory (default runs/<scene>-<robot>-seed<N>-<time>)")
+    r.add_argument("--out", help="output directory (default runs/<task>-<object>-<robot>-seed<N>-<time>)")
     r.add_argument("--gui", action="store_true", help="open a PyBullet window")
     r.add_argument("--video", action="store_true", help="also write run.gif")
     r.add_argument("--solver", default="daqp", choices=("daqp", "osqp"), help="QP back end (default daqp)")
     r.add_argument("--quiet", action="store_true", help="no progress output")
     r.set_defaults(func=cmd_run)
+
+    f = sub.add_parser("feasible", parents=[kb_opt, task_opt], help="can a robot do a task? (exit 0 yes, 1 no)",
+                       description="Exit 0 when the robot can do the task, 1 when it cannot (with the chains "
+                       "of what is missing), 2 for bad input. With --robot all: the matrix over every robot "
+                       "(exit 0 when at least one can).")
+    f.add_argument("--robot", required=True, help="robot, or all")
+    f.add_argument("--json", action="store_true", help="JSON output")
+    f.set_defaults(func=kb_cli.cmd_feasible)
+
+    a = sub.add_parser("actions", parents=[kb_opt, task_opt], help="the ordered actions of a task for an object")
+    a.add_argument("--json", action="store_true", help="JSON output")
+    a.set_defaults(func=kb_cli.cmd_actions)
+
+    sp = sub.add_parser("spec", parents=[kb_opt, task_opt], help="print the task program the knowledge base emits",
+                        description="Print the task-language program (JSON, as run --program takes) of TASK "
+                        "bound to the object, for a robot that can do it (else exit 1 with what is missing).")
+    sp.add_argument("--robot", required=True, help="robot")
+    sp.add_argument("--out", help="write the program to this file instead of standard output")
+    sp.set_defaults(func=kb_cli.cmd_spec)
+
+    k = sub.add_parser("kb", help="inspect and extend the knowledge base")
+    ksub = k.add_subparsers(dest="kb_command", required=True, metavar="KB_COMMAND")
+    for what, text in (("robots", "platforms"), ("objects", "object models"), ("tasks", "tasks and their actions")):
+        kl = ksub.add_parser(what, parents=[kb_opt], help=f"list the {text}")
+        kl.add_argument("--json", action="store_true", help="JSON output")
+        kl.set_defaults(func=kb_cli.cmd_kb_list, what=what)
+    kq = ksub.add_parser("query", parents=[kb_opt], help="run a SPARQL query (prefix rh: predefined)")
+    kq.add_argument("sparql", help='e.g. "SELECT ?c WHERE { rh:panda rh:hasCapability ?c }"')
+    kq.add_argument("--json", action="store_true", help="JSON output")
+    kq.set_defaults(func=kb_cli.cmd_kb_query)
+    kadd = ksub.add_parser("add", parents=[kb_opt], help="add an object (Turtle/OWL, or YAML) to the user layer",
+                           description="Check a new object model (required features, unit versors, known joint "
+                           "types, consistency with HermiT) and store it in the user layer; a rejected file "
+                           "exits 2 and leaves the layer as it was.")
+    kadd.add_argument("file", help="object file: .ttl, .owl or .yaml (see examples/)")
+    kadd.set_defaults(func=kb_cli.cmd_kb_add)
 
     v = sub.add_parser("validate", help="validate a task program")
     v.add_argument("file")
@@ -155,9 +204,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from planner.kb_cli import CommandError
+
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
+    except CommandError as exc:
+        _err(str(exc))
+        return EXIT_BAD_INPUT
     except BrokenPipeError:  # e.g. `robohow schema | head`
         import os
 

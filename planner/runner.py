@@ -11,7 +11,6 @@ import math
 import sys
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Callable
 
 import numpy as np
@@ -39,6 +38,10 @@ class RunConfig:
     video: bool = False
     solver: str = "daqp"
     control_rate: float = 120.0  # [Hz]
+    # the object acted on: its simulation model (default: the shipped chest of drawers) and
+    # its name in the program's frames
+    chest_model: object = None
+    scene_name: str = "chest"
     max_sim_time: float | None = None  # [s]; default: the sum of the state timeouts
 
 
@@ -70,7 +73,8 @@ def _build_scene(cfg: RunConfig, world):
         desc = robot_description(cfg.robot)
     except ValueError as exc:
         raise RunError(str(exc)) from None
-    return desc, build_drawer_scene(world, desc, seed=cfg.seed)
+    return desc, build_drawer_scene(world, desc, seed=cfg.seed, chest_model=cfg.chest_model,
+                                    scene_name=cfg.scene_name)
 
 
 def _trace_columns(program: Program) -> tuple[list[str], list[str]]:
@@ -238,7 +242,3 @@ def run_program(program: Program, cfg: RunConfig, *, progress: Callable[[str], N
             frames=frames)
     finally:
         world.close()
-
-
-def default_program_path(scene: str) -> Path:
-    return Path(__file__).parent / "programs" / f"{scene}.json"

@@ -32,7 +32,8 @@ class DrawerScene:
         The world, the :class:`~sim.bullet_robot.BulletRobot` (at home posture) and the
         :class:`~sim.chest.ChestBody`.
     objects:
-        ``{"chest": chest}`` - object name -> body, as task programs name them.
+        ``{scene_name: chest}`` - object name -> body, as task programs name them
+        (``chest`` for the shipped chest of drawers).
     seed:
         The seed the scene was drawn from.
     handle_position:
@@ -48,6 +49,7 @@ class DrawerScene:
     handle_position: np.ndarray
     chest_yaw_offset: float
     objects: Dict[str, ChestBody] = field(default_factory=dict)
+    scene_name: str = "chest"
 
     def object_link_state(self, object_name: str, link: str
                           ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -61,12 +63,13 @@ class DrawerScene:
     def published_values(self) -> Dict[str, float]:
         """Scalar values a task program can read (external monitors), by name.
 
-        ``chest/drawer_joint``: drawer opening [m]; ``robot/grip_force``: the smaller of the
-        two finger pads' normal forces on the handle [N] (a gripper's pad pressure sensing:
-        positive only when both fingers press the handle).
+        ``<scene name>/drawer_joint`` (``chest/drawer_joint``): drawer opening [m];
+        ``robot/grip_force``: the smaller of the two finger pads' normal forces on the
+        handle [N] (a gripper's pad pressure sensing: positive only when both fingers
+        press the handle).
         """
         contacts = self.robot.finger_contacts(self.chest.id, self.chest.link_index("handle"))
-        return {"chest/drawer_joint": self.chest.drawer_opening(),
+        return {f"{self.scene_name}/drawer_joint": self.chest.drawer_opening(),
                 "robot/grip_force": min(contacts["finger_left"], contacts["finger_right"])}
 
     def step(self, n: int = 1) -> None:
@@ -85,7 +88,7 @@ def _rz(yaw: float) -> np.ndarray:
 
 
 def build_drawer_scene(world: World, robot_description_or_name, *, seed: int,
-                       chest_model: Optional[ChestModel] = None,
+                       chest_model: Optional[ChestModel] = None, scene_name: str = "chest",
                        max_yaw: float = DEFAULT_MAX_YAW) -> DrawerScene:
     """Build the drawer scene in ``world``.
 
@@ -99,7 +102,10 @@ def build_drawer_scene(world: World, robot_description_or_name, *, seed: int,
         Seeds ``numpy.random.default_rng``: handle point uniform in the reach box, then
         chest yaw offset uniform in ``[-max_yaw, max_yaw]``.
     chest_model:
-        Defaults to ``ChestModel()``.
+        Defaults to ``ChestModel()`` (the shipped ``chest_of_drawers``); a knowledge-base
+        object's model comes from :meth:`sim.chest.ChestModel.from_kb`.
+    scene_name:
+        The object's name in programs (its frames are ``<scene_name>/<link>``).
     """
     desc: RobotDescription = (robot_description(robot_description_or_name)
                               if isinstance(robot_description_or_name, str)
@@ -116,4 +122,4 @@ def build_drawer_scene(world: World, robot_description_or_name, *, seed: int,
     chest = load_chest(world, model, position=position, yaw=yaw)
     return DrawerScene(world=world, robot=robot, chest=chest, seed=int(seed),
                        handle_position=handle, chest_yaw_offset=dyaw,
-                       objects={"chest": chest})
+                       objects={scene_name: chest}, scene_name=scene_name)

@@ -22,7 +22,7 @@ from controller.frames import ZERO_TWIST, FrameState
 N = 7
 TOL = 1e-12
 FRAME_KINDS = ("robot", "static", "moving", "driven", "world")
-DRAWER = Path(__file__).resolve().parents[1] / "planner" / "programs" / "drawer.json"
+DRAWER = Path(__file__).resolve().parent / "data" / "drawer_program.json"
 
 
 # --- frames, primitives and the scalar reference ----------------------------------------------

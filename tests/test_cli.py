@@ -15,12 +15,12 @@ from pathlib import Path
 import pytest
 
 from planner.cli import main
-from planner.runner import RunConfig, default_program_path, run_program
+from planner.runner import RunConfig, run_program
 from controller.language import ProgramError, program_from_data
 
 REPO = Path(__file__).resolve().parents[1]
 ROBOHOW = Path(sys.executable).with_name("robohow")
-DRAWER = REPO / "planner" / "programs" / "drawer.json"
+DRAWER = REPO / "tests" / "data" / "drawer_program.json"
 DT = 1.0 / 120.0  # control period [s] (RunConfig.control_rate)
 
 
@@ -217,10 +217,10 @@ def test_run_unknown_robot_subprocess(tmp_path):
     assert not (tmp_path / "out" / "summary.json").exists()
 
 
-def test_run_unknown_scene(tmp_path, capsys):
+def test_run_unknown_task(tmp_path, capsys):
     assert main(["run", "kitchen", "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
-    assert "unknown scene 'kitchen'" in err and "drawer" in err
+    assert "unknown task 'kitchen'" in err and "open_drawer" in err
     assert not (tmp_path / "out").exists()
 
 
@@ -341,15 +341,11 @@ def test_default_output_directory_is_under_runs(tmp_path):
     program = write_program(tmp_path, variant_short_s1(0.2))
     res = robohow("run", "drawer", "--program", str(program), "--seed", "3", "--quiet", cwd=tmp_path)
     assert res.returncode == 1
-    dirs = list((tmp_path / "runs").glob("drawer-panda-seed3-*"))
+    dirs = list((tmp_path / "runs").glob("open_drawer-chest_of_drawers-panda-seed3-*"))
     assert len(dirs) == 1 and (dirs[0] / "summary.json").exists()
 
 
 # --- run_program API ------------------------------------------------------------------------
-
-def test_default_program_path_is_the_shipped_program():
-    assert default_program_path("drawer").resolve() == DRAWER.resolve()
-
 
 def test_max_sim_time_transition_time_is_the_run_end():
     program = program_from_data(drawer_data())

@@ -32,7 +32,7 @@ erd = pytest.importorskip("example_robot_data")
 
 pytestmark = pytest.mark.filterwarnings("ignore:The default value of raise_error:PendingDeprecationWarning")
 
-DRAWER = Path(__file__).resolve().parents[1] / "planner" / "programs" / "drawer.json"
+DRAWER = Path(__file__).resolve().parent / "data" / "drawer_program.json"
 DT = 1.0 / 120.0
 ARM = [f"panda_joint{i}" for i in range(1, 8)]
 CONTROLLED = ARM + ["panda_finger_joint1"]

@@ -1,9 +1,12 @@
-"""End-to-end: the shipped open-a-drawer program (§7) succeeds headless on both robots.
+"""End-to-end: the open-a-drawer program (§7) that the knowledge base emits succeeds
+headless on both robots.
 
-The same program file, unchanged, runs on the Panda and the PR2 on several seeds (each seed
-puts the chest somewhere else in the robot's reach, with a different yaw).  Each run goes
-through the CLI in-process (``planner.cli.main``) and is checked on what it leaves on disk:
-summary.json, trace.csv, expressions.png.
+``robohow run drawer`` asks the knowledge base whether the robot can open the chest's
+drawer, takes the program it emits and runs it.  The same program, unchanged, runs on the
+Panda and the PR2 on several seeds (each seed puts the chest somewhere else in the robot's
+reach, with a different yaw).  Each run goes through the CLI in-process
+(``planner.cli.main``) and is checked on what it leaves on disk: summary.json,
+program.json, trace.csv, expressions.png.
 """
 from __future__ import annotations
 
@@ -20,17 +23,17 @@ import pytest
 
 from controller.language import JointExpression, load_program, program_from_data
 from planner.cli import main
-from planner.runner import RunConfig, default_program_path, run_program
+from planner.runner import RunConfig, run_program
 from sim.robots import robot_description
 
-DRAWER = Path(__file__).resolve().parents[1] / "planner" / "programs" / "drawer.json"
+DRAWER = Path(__file__).resolve().parent / "data" / "drawer_program.json"
 ROBOTS = ("panda", "pr2")
 SEEDS = (0, 1, 2)
 DRAWER_TRAVEL = 0.30  # [m]
 MIN_OPENING = 0.15  # [m]
 EXPECTED_PATH = [("S.1", "S.2", "approached"), ("S.2", "S.3", "grasped"), ("S.3", "success", "opened")]
-SUMMARY_KEYS = {"success", "scene", "robot", "seed", "final_state", "sim_time_s", "wall_time_s",
-                "transitions", "q_final", "scene_values"}
+SUMMARY_KEYS = {"success", "task", "object", "robot", "seed", "program", "feasibility", "final_state",
+                "sim_time_s", "wall_time_s", "transitions", "q_final", "scene_values"}
 
 
 @dataclass
@@ -73,15 +76,18 @@ def run(request, tmp_path_factory) -> Run:
 
 # --- summary.json ---------------------------------------------------------------------------
 
-def test_run_succeeds_with_the_shipped_program(run):
+def test_run_succeeds_with_the_emitted_program(run):
     s = run.summary
     assert run.rc == 0, (s["final_state"], s["transitions"], s.get("faults"))
     assert run.stdout.startswith("SUCCESS: S.1 -> S.2 -> S.3 -> success")
     assert SUMMARY_KEYS <= set(s)
     assert s["success"] is True
     assert s["final_state"] == "success"
-    assert (s["scene"], s["robot"], s["seed"]) == ("drawer", run.robot, run.seed)
-    assert Path(s["program"]).resolve() == DRAWER.resolve() == default_program_path("drawer").resolve()
+    assert (s["task"], s["object"], s["robot"], s["seed"]) == ("open_drawer", "chest_of_drawers", run.robot, run.seed)
+    assert s["program"] == "knowledge base" and s["feasibility"]["feasible"] is True
+    # the program that ran is the knowledge base's, which tests/test_knowledge.py holds
+    # equal to the frozen copy the controller tests use
+    assert json.loads((run.out / "program.json").read_text()) == json.loads(DRAWER.read_text())
     assert 0 < s["sim_time_s"] < 40.0 and s["wall_time_s"] > 0
 
 

@@ -1,17 +1,19 @@
 """Force behaviours in the physics: the shipped press program holds a 5 N contact force.
 
-The program (planner/programs/press_drawer_front.yaml) brings the closed gripper to the
+The program (examples/programs/press_drawer_front.yaml) brings the closed gripper to the
 drawer's front panel beside the handle and then runs a physical-interaction constraint with
 a -5 N set-point (the robot pushes into the panel) under a 20 N force limit.  The force is
 the one measured in the simulation (the wrench the contacts apply to the hand).
 """
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from controller.language import load_program
-from planner.runner import RunConfig, default_program_path, run_program
+from planner.runner import RunConfig, run_program
 
-PROGRAM = default_program_path("drawer").parent / "press_drawer_front.yaml"
+PROGRAM = Path(__file__).resolve().parents[1] / "examples" / "programs" / "press_drawer_front.yaml"
 
 
 @pytest.fixture(scope="module", params=["panda", "pr2"])

@@ -275,3 +275,42 @@ def test_cold_cli_subprocess():
                          capture_output=True, text=True, cwd=REPO, timeout=120)
     assert res.returncode == 1, res.stderr
     assert "roll" in res.stdout and "ToolWrenchSensor" in res.stdout
+
+
+def _snapshot(d: Path) -> dict:
+    return {p.name: p.read_bytes() for p in sorted(d.iterdir())} if d.exists() else {}
+
+
+def test_cli_kb_add_then_plan_and_run_the_new_object(tmp_path, capsys):
+    """The issue's "done when": an added object is listed, plannable and runnable; a broken
+    file exits 2 and leaves the layer byte-identical."""
+    layer = tmp_path / "layer"
+    kb = ["--kb", str(layer)]
+    assert main(["kb", "add", str(REPO / "examples" / "bedside_cabinet.yaml"), *kb]) == 0
+    assert "added bedside_cabinet" in capsys.readouterr().out
+    before = _snapshot(layer)
+    assert list(before) == ["bedside_cabinet.ttl"]
+    for broken in sorted((REPO / "examples" / "broken").iterdir()):
+        assert main(["kb", "add", str(broken), *kb]) == 2, broken
+        assert "rejected" in capsys.readouterr().err
+        assert _snapshot(layer) == before, broken
+    assert main(["kb", "objects", "--json", *kb]) == 0
+    rows = {r["name"]: r for r in json.loads(capsys.readouterr().out)}
+    assert rows["bedside_cabinet"]["scene_name"] == "cabinet" and "PullOpenable" in rows["bedside_cabinet"]["classes"]
+    assert main(["actions", "open_drawer", "--object", "bedside_cabinet", "--json", *kb]) == 0
+    bound = json.loads(capsys.readouterr().out)["actions"][0]["bound"]
+    assert {b["frame"] for b in bound} == {"cabinet/handle"}
+    assert main(["feasible", "open_drawer", "--object", "bedside_cabinet", "--robot", "panda", *kb]) == 0
+    out = tmp_path / "run"
+    capsys.readouterr()
+    assert main(["run", "open_drawer", "--object", "bedside_cabinet", "--robot", "panda", "--seed", "0",
+                 "--out", str(out), "--quiet", *kb]) == 0
+    assert capsys.readouterr().out.startswith("SUCCESS: S.1 -> S.2 -> S.3 -> success")
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["object"] == "bedside_cabinet"
+    assert summary["scene_values"]["cabinet/drawer_joint"] >= 0.15  # opened in the physics
+    program = json.loads((out / "program.json").read_text())
+    assert program["primitives"]["handle_position"]["object_frame"] == "cabinet/handle"
+    # without the layer the object is unknown
+    assert main(["feasible", "open_drawer", "--object", "bedside_cabinet", "--robot", "panda",
+                 "--kb", str(tmp_path / "empty")]) == 2

@@ -18,7 +18,7 @@ from controller.language import Program, ProgramError, json_schema, load_program
 
 jsonschema = pytest.importorskip("jsonschema")
 
-DRAWER = Path(__file__).resolve().parents[1] / "planner" / "programs" / "drawer.json"
+DRAWER = Path(__file__).resolve().parent / "data" / "drawer_program.json"
 DRAWER_DATA = json.loads(DRAWER.read_text())
 
 

@@ -391,7 +391,7 @@ def _floats(x):
 
 @requires_java
 def test_drawer_program_is_regenerated_from_the_templates(kb):
-    shipped = json.loads((REPO / "planner" / "programs" / "drawer.json").read_text())
+    shipped = json.loads((REPO / "tests" / "data" / "drawer_program.json").read_text())
     regenerated = _reference_program(kb, "open_drawer", "chest_of_drawers")
     for section in ("primitives", "expressions", "constraints", "monitors", "tasks", "states"):
         assert _floats(regenerated[section]) == _floats(shipped[section]), section

@@ -10,7 +10,7 @@ import pytest
 from controller.language import program_from_data
 from planner.state_machine import StateMachine, Transition
 
-DRAWER = Path(__file__).resolve().parents[1] / "planner" / "programs" / "drawer.json"
+DRAWER = Path(__file__).resolve().parent / "data" / "drawer_program.json"
 DRAWER_DATA = json.loads(DRAWER.read_text())
 
 

@@ -1,0 +1,397 @@
+"""The knowledge-base commands of ``robohow``: ``kb``, ``actions``, ``feasible``, ``spec``,
+and the feasibility check and request for help of ``run``.
+
+Every command reads the shipped ontology plus the user layer (``--kb DIR``, else
+``$ROBOHOW_KB``, else the user data directory; see :mod:`ontology.extension`).
+"""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Optional
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+def _err(msg: str) -> None:
+    print(f"robohow: {msg}", file=sys.stderr)
+
+
+def _note(msg: str) -> None:
+    print(f"robohow: {msg}", file=sys.stderr, flush=True)
+
+
+class CommandError(Exception):
+    """Bad input: the message is printed and the command exits 2."""
+
+
+def layer_dir(args) -> Path:
+    from ontology.extension import default_layer_dir
+
+    return Path(args.kb) if getattr(args, "kb", None) else default_layer_dir()
+
+
+def load_kb(args):
+    """The knowledge base: shipped ontology + user layer, reasoned (from the cache when it can)."""
+    from ontology.extension import layer_files
+    from ontology.kb import SHIPPED_FILES, KnowledgeBase, KnowledgeBaseError
+
+    try:
+        return KnowledgeBase.load(list(SHIPPED_FILES) + layer_files(layer_dir(args)), progress=_note)
+    except KnowledgeBaseError as exc:
+        raise CommandError(str(exc)) from None
+
+
+def open_reasoner(args):
+    from knowledge.reasoner import Reasoner
+    from ontology.kb import KnowledgeBaseError
+
+    kb = load_kb(args)
+    try:
+        return Reasoner(kb)
+    except KnowledgeBaseError as exc:
+        raise CommandError(str(exc)) from None
+
+
+def _names(reasoner, args, *, robot: bool = True) -> None:
+    """Check the task, object and robot names (exit 2 with the known ones)."""
+    from ontology.kb import UnknownNameError
+
+    try:
+        reasoner._task_object(args.task, getattr(args, "object", None))
+        if robot and args.robot != "all":
+            reasoner._check(args.robot, reasoner._robots, "robot")
+    except UnknownNameError as exc:
+        raise CommandError(str(exc)) from None
+
+
+def _dump(data) -> None:
+    print(json.dumps(data, indent=2, ensure_ascii=False))
+
+
+# ------------------------------------------------------------------------------------------
+# robohow kb ...
+# ------------------------------------------------------------------------------------------
+def cmd_kb_list(args) -> int:
+    kb = load_kb(args)
+    rows = _listing(kb, args.what)
+    if args.json:
+        _dump(rows)
+        return EXIT_OK
+    width = max((len(r["name"]) for r in rows), default=0)
+    for r in rows:
+        extra = {"robots": lambda r: ("simulated" if r["simulation_model"] else "reasoning only")
+                 + f"; {len(r['capabilities'])} capabilities",
+                 "objects": lambda r: f"{', '.join(r['classes'])}; frames {r['scene_name']}/..."
+                 + ("" if r["layer"] == "shipped" else f"; from {r['layer']}"),
+                 "tasks": lambda r: f"on {r['default_object']}; actions: {', '.join(r['actions'])}"}[args.what](r)
+        print(f"{r['name']:<{width}}  {r['label']}  ({extra})")
+    return EXIT_OK
+
+
+def _listing(kb, what: str) -> list[dict]:
+    from rdflib import RDF, RDFS
+
+    from ontology.kb import RH, SHIPPED_FILES
+
+    g = kb.graph
+
+    def label(node) -> str:
+        return str(g.value(node, RDFS.label) or kb.name(node))
+
+    if what == "robots":
+        return [{"name": n, "label": label(kb.iri(n)),
+                 "simulation_model": str(g.value(kb.iri(n), RH.simulationModel) or "") or None,
+                 "capabilities": kb.capabilities(n)} for n in kb.robots()]
+    if what == "objects":
+        shipped = {p.resolve() for p in SHIPPED_FILES}
+        layer_of = _object_layers(kb, shipped)
+        rows = []
+        for n in kb.objects():
+            node = kb.iri(n)
+            classes = _most_specific(g, [c for c in g.objects(node, RDF.type) if str(c).startswith(str(RH))])
+            rows.append({"name": n, "label": label(node), "classes": [kb.name(c) for c in classes],
+                         "scene_name": str(g.value(node, RH.sceneName) or n),
+                         "layer": layer_of.get(n, "shipped")})
+        return rows
+    tasks = []
+    for n in kb.tasks():
+        node = kb.iri(n)
+        default = g.value(node, RH.defaultObject)
+        tasks.append({"name": n, "label": label(node),
+                      "default_object": kb.name(default) if default is not None else None,
+                      "actions": kb.actions(n)})
+    return tasks
+
+
+def _most_specific(g, classes: list) -> list:
+    """The classes of ``classes`` that no other one specialises (asserted and inferred types
+    both: a chest is a ChestOfDrawers and, by HermiT, PullOpenable), by name."""
+    from rdflib import RDFS
+
+    supers = {c: set(g.transitive_objects(c, RDFS.subClassOf)) - {c} for c in classes}
+    return sorted((c for c in classes if not any(c in supers[d] for d in classes if d != c)), key=str)
+
+
+def _object_layers(kb, shipped: set) -> dict[str, str]:
+    """Object name -> the user-layer file that describes it (shipped objects are absent)."""
+    import rdflib
+
+    from ontology.kb import RH
+
+    out = {}
+    for path in kb.paths:
+        if path.resolve() in shipped:
+            continue
+        g = rdflib.Graph()
+        try:
+            g.parse(str(path), format="turtle")
+        except Exception:
+            continue
+        for s in g.subjects(rdflib.RDF.type, None):
+            if isinstance(s, rdflib.URIRef) and str(s).startswith(str(RH)) and s in set(g.subjects(RH.sceneName, None)):
+                out[kb.name(s)] = str(path)
+    return out
+
+
+def cmd_kb_query(args) -> int:
+    from ontology.kb import KnowledgeBaseError
+
+    kb = load_kb(args)
+    try:
+        rows = kb.sparql(args.sparql)
+    except KnowledgeBaseError as exc:
+        raise CommandError(str(exc)) from None
+
+    def show(v) -> str:
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if v is None:
+            return ""
+        text = str(v)
+        return kb.name(v) if text.startswith("https://robohow.invalid/ontology#") else text
+
+    if args.json:
+        _dump([[show(v) for v in row] for row in rows])
+    else:
+        for row in rows:
+            print("\t".join(show(v) for v in row))
+    return EXIT_OK
+
+
+def cmd_kb_add(args) -> int:
+    from ontology.extension import ExtensionError, add_object
+
+    path = Path(args.file)
+    try:
+        result = add_object(path, layer_dir=layer_dir(args))
+    except ExtensionError as exc:
+        _err(f"{path}: rejected, the knowledge base is unchanged:")
+        for e in exc.errors:
+            print(f"  - {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    names = ", ".join(result.objects)
+    print(f"added {names} to the user knowledge base ({result.path})")
+    print(f"  try: robohow actions open_drawer --object {result.objects[0]}   "
+          f"(and robohow feasible / spec / run with --object {result.objects[0]})")
+    return EXIT_OK
+
+
+# ------------------------------------------------------------------------------------------
+# robohow actions / feasible / spec
+# ------------------------------------------------------------------------------------------
+def cmd_actions(args) -> int:
+    from ontology.kb import KnowledgeBaseError
+
+    reasoner = open_reasoner(args)
+    _names(reasoner, args, robot=False)
+    try:
+        data = reasoner.actions(args.task, obj=args.object)
+    except KnowledgeBaseError as exc:
+        raise CommandError(str(exc)) from None
+    if args.json:
+        _dump(data)
+        return EXIT_OK
+    print(f"{data['task']} on {data['object']}:")
+    for i, a in enumerate(data["actions"], 1):
+        print(f"  {i}. {a['name']}  (requires {', '.join(a['requires']) or 'nothing'})")
+        for b in a["bound"]:
+            print(f"       {b['role']:<16} <- {b['feature']} in {b['frame']}")
+        unbound = sorted(set(r for r in a["roles"] if r[0].isupper()) - {b["role"] for b in a["bound"]})
+        for r in unbound:
+            print(f"       {r:<16} <- NOT PROVIDED by {data['object']}")
+    return EXIT_OK
+
+
+def print_feasibility(f, *, file=None) -> None:
+    file = file or sys.stdout
+    verdict = "feasible" if f.feasible else "NOT feasible"
+    print(f"{f.task} on {f.object} with {f.robot}: {verdict}", file=file)
+    for line in (f"{f.robot}: " + _chain(c) for c in f.platform):
+        print(f"  platform: {line}", file=file)
+    width = max((len(a.name) for a in f.actions), default=0)
+    for a in f.actions:
+        if a.feasible:
+            print(f"  {a.name:<{width}}  ok", file=file)
+        else:
+            print(f"  {a.name:<{width}}  missing:", file=file)
+            for c in a.missing:
+                print(f"      {_chain(c)}", file=file)
+
+
+def _chain(chain) -> str:
+    from knowledge.reasoner import render_chain
+
+    return render_chain(chain)
+
+
+def cmd_feasible(args) -> int:
+    reasoner = open_reasoner(args)
+    _names(reasoner, args)
+    if args.robot == "all":
+        rows = reasoner.matrix(args.task, obj=args.object)
+        if args.json:
+            _dump([f.to_json() for f in rows])
+        else:
+            obj = rows[0].object if rows else args.object
+            print(f"{args.task} on {obj}:")
+            width = max(len(f.robot) for f in rows)
+            for f in rows:
+                missing = [a.name for a in f.actions if not a.feasible] + (["platform"] if f.platform else [])
+                status = "feasible" if f.feasible else "NOT feasible: " + ", ".join(missing)
+                print(f"  {f.robot:<{width}}  {status}")
+        # the matrix is an answer about the task: 0 if some robot can do it
+        return EXIT_OK if any(f.feasible for f in rows) else EXIT_FAILED
+    f = reasoner.feasibility(args.task, robot=args.robot, obj=args.object)
+    if args.json:
+        _dump(f.to_json())
+    else:
+        print_feasibility(f)
+    return EXIT_OK if f.feasible else EXIT_FAILED
+
+
+def cmd_spec(args) -> int:
+    from controller.language import ProgramError, program_from_data
+
+    reasoner = open_reasoner(args)
+    _names(reasoner, args)
+    if args.robot == "all":
+        raise CommandError("spec needs one robot, not all")
+    f = reasoner.feasibility(args.task, robot=args.robot, obj=args.object)
+    if not f.feasible:
+        print_request_for_help(reasoner, f)
+        return EXIT_FAILED
+    data = reasoner.spec(args.task, robot=args.robot, obj=args.object, check=False)
+    try:  # the emitted program must be a valid one: a failure here is a KB or rules bug
+        program_from_data(data)
+    except ProgramError as exc:
+        raise RuntimeError(f"the knowledge base emitted an invalid program: {exc}") from None
+    text = json.dumps(data, indent=2, ensure_ascii=False) + "\n"
+    if args.out:
+        Path(args.out).write_text(text)
+        print(f"wrote {args.out}", file=sys.stderr)
+    else:
+        sys.stdout.write(text)
+    return EXIT_OK
+
+
+# ------------------------------------------------------------------------------------------
+# run: feasibility first, a request for help when it is not
+# ------------------------------------------------------------------------------------------
+def print_request_for_help(reasoner, f, *, file=None, override: bool = False) -> None:
+    """What the robot cannot do, what would make it possible, and who could do it."""
+    file = file or sys.stderr
+    what = f"{f.task} on {f.object}" if f.object else f"the program {f.task!r}"
+    print(f"robohow: I cannot do {what} with {f.robot}. Please help.", file=file)
+    print("What I cannot do:", file=file)
+    for line in f.explanations():
+        print(f"  - {line}", file=file)
+    print("What would make it possible:", file=file)
+    for line in f.remedies():
+        print(f"  - {line}", file=file)
+    if f.object:
+        able = [g.robot for g in reasoner.matrix(f.task, obj=f.object) if g.feasible]
+        if able:
+            simulated = set(reasoner.kb.sparql("SELECT ?r WHERE { ?r rh:simulationModel ?m }"))
+            sim_names = {reasoner.kb.name(r[0]) for r in simulated}
+            names = ", ".join(f"{r}{'' if r in sim_names else ' (not simulated)'}" for r in able)
+            print(f"  - or give the task to a robot that can: {names}", file=file)
+    if override:
+        print("(to run it in simulation all the same: --no-feasibility-check)", file=file)
+
+
+def resolve_run(args):
+    """Feasibility and the program of ``robohow run`` (see planner.cli.cmd_run).
+
+    Returns ``(exit_code, program, details)``: a non-``None`` exit code means stop (the
+    message is printed).  ``details`` has the task, object, scene name, chest model and
+    the feasibility verdict for the summary.
+    """
+    from controller.language import ProgramError, load_program, program_from_data
+
+    reasoner = open_reasoner(args)
+    task = "open_drawer" if args.task == "drawer" else args.task  # the scenario's old name
+    args.task = task
+    _names(reasoner, args)
+    obj = args.object or reasoner.default_object(task)
+    program_source = "knowledge base"
+    if args.program:
+        try:
+            program = load_program(args.program)
+        except ProgramError as exc:
+            from planner.cli import _report
+
+            _report(exc, args.program)
+            return EXIT_BAD_INPUT, None, {}
+        f = reasoner.program_feasibility(program, robot=args.robot)
+        program_source, data = str(args.program), None
+    else:
+        f = reasoner.feasibility(task, robot=args.robot, obj=obj)
+        program = data = None
+    if not f.feasible:
+        if args.no_feasibility_check:
+            _note(f"the knowledge base says {args.robot} cannot do this; running anyway (--no-feasibility-check):")
+            for line in f.explanations():
+                print(f"  - {line}", file=sys.stderr)
+        else:
+            print_request_for_help(reasoner, f, override=True)
+            return EXIT_FAILED, None, {}
+    why_not = check_simulated(reasoner.kb, args.robot)
+    if why_not:
+        raise CommandError(f"cannot run: {why_not}")
+    if program is None:
+        data = reasoner.spec(task, robot=args.robot, obj=obj, check=False)
+        program = program_from_data(data)
+    chest_model, scene_name = _simulation_model(reasoner.kb, obj)
+    return None, program, {"task": task, "object": obj, "scene_name": scene_name,
+                           "chest_model": chest_model, "program_source": program_source,
+                           "program_data": data, "feasibility": f.to_json()}
+
+
+def _simulation_model(kb, obj: str):
+    from sim.chest import ChestModel, UnbuildableObjectError, scene_name_of
+
+    try:
+        return ChestModel.from_kb(kb, obj), scene_name_of(kb, obj)
+    except UnbuildableObjectError as exc:
+        raise CommandError(f"cannot simulate {obj}: {exc}") from None
+
+
+def simulated_robots(kb) -> dict[str, str]:
+    """KB robot name -> its simulation model key."""
+    rows = kb.sparql("SELECT ?r ?m WHERE { ?r rh:simulationModel ?m }")
+    return {kb.name(r): str(m) for r, m in rows}
+
+
+def check_simulated(kb, robot: str) -> Optional[str]:
+    """``None`` if ``robot`` runs in the simulation, else why not."""
+    from sim.robots import ROBOTS
+
+    models = simulated_robots(kb)
+    if robot not in models:
+        return f"{robot} is described for reasoning only (no simulation model); simulated: {', '.join(sorted(set(models) & set(ROBOTS)))}"
+    if models[robot] not in ROBOTS:
+        return (f"{robot} has no simulation set-up yet (sim/robots.py); simulated: "
+                f"{', '.join(sorted(set(models) & set(ROBOTS)))}")
+    return None
