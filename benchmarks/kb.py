@@ -79,7 +79,7 @@ def main() -> int:
         say(f"feasibility queries ({args.repeats} per pair) ...")
         out["feasibility_us"] = {}
         out["peer_sparql_missing_capabilities_us"] = {}
-        query = ("SELECT DISTINCT ?c WHERE { ?a rh:requiresCapability ?c . ?t rh:hasAction+ ?a . "
+        query = ("SELECT DISTINCT ?c WHERE { ?t (rh:hasAction|rh:performs)+ ?a . ?a rh:requiresCapability ?c . "
                  "FILTER NOT EXISTS { ?r rh:hasCapability ?c } }")
         for task, robot in PAIRS:
             reasoner.feasibility(task, robot=robot)
@@ -92,9 +92,8 @@ def main() -> int:
             peer = []
             for _ in range(max(20, args.repeats // 10)):
                 t0 = time.perf_counter()
-                kb.graph.query(query, initNs={"rh": RH}, initBindings={"t": RH[task], "r": RH[robot]})
                 list(kb.graph.query(query, initNs={"rh": RH}, initBindings={"t": RH[task], "r": RH[robot]}))
-                peer.append((time.perf_counter() - t0) * 1e6 / 2)
+                peer.append((time.perf_counter() - t0) * 1e6)
             out["peer_sparql_missing_capabilities_us"][f"{task}/{robot}"] = _percentiles(peer)
 
         samples = []

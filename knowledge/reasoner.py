@@ -147,6 +147,9 @@ def render_chain(chain: list[dict]) -> str:
             parts.append(f"{step['robot']} has no control framework")
         elif kind == "no_feature":
             parts.append(f"{step['object']} has no feature playing {step['role']}" + _gloss(step.get("comment")))
+        elif kind == "beyond_limit":
+            parts.append(f"drives the opening to {step['target']:g}, beyond the upper limit "
+                         f"{step['limit']:g} of {step['joint']}")
         elif kind == "not_derived":
             parts.append(f"the reasoner did not derive {step['capability']} for {step['robot']}")
         else:  # a step kind added to the rules but not here
@@ -171,6 +174,9 @@ def _remedy(leaf: dict) -> str:
         return f"a control framework that implements {leaf['lacks']} (not {leaf['framework']})"
     if kind == "no_control_framework":
         return f"a control framework for {leaf['robot']}"
+    if kind == "beyond_limit":
+        return (f"an object whose {leaf['joint']} opens at least {leaf['target']:g} "
+                f"(it opens {leaf['limit']:g})")
     if kind == "no_feature":
         return (f"describe the {leaf['role']} feature of {leaf['object']}" + _gloss(leaf.get("comment"))
                 + " in its model (robohow kb add)")
@@ -255,6 +261,17 @@ class Reasoner:
         if not isinstance(name, str) or not _NAME.match(name) or name not in known:
             raise UnknownNameError(f"unknown {what} {name!r} (known: {', '.join(sorted(known))})")
         return name
+
+    def check_names(self, *, task: Optional[str] = None, obj: Optional[str] = None,
+                    robot: Optional[str] = None) -> None:
+        """Raise :class:`UnknownNameError` (listing the known names) for a name the
+        knowledge base does not have."""
+        if task is not None:
+            self._check(task, self._tasks, "task")
+        if obj is not None:
+            self._check(obj, self._objects, "object")
+        if robot is not None:
+            self._check(robot, self._robots, "robot")
 
     def _task_object(self, task: str, obj: Optional[str]) -> tuple[str, str]:
         self._check(task, self._tasks, "task")

@@ -34,7 +34,6 @@
             matrix_json/3,             % +Task, +Object, -JSONString (every robot)
             actions_json/3,            % +Task, +Object, -JSONString
             spec_json/3,               % +Task, +Object, -JSONString
-            names_json/2,              % +Kind (robot, object, task), -JSONString
             program_feasibility_json/3 % +Robot, +LanguageNames, -JSONString
           ]).
 :- use_module(library(semweb/rdf11)).
@@ -46,7 +45,7 @@
 :- use_module(library(pairs)).
 
 :- rdf_register_prefix(rh, 'https://robohow.invalid/ontology#').
-:- rdf_meta triple(r, r, r), kind_class(?, r), kind_of(r, ?), lit(r, r, -), comment_of(r, -).
+:- rdf_meta triple(r, r, r), feature_playing(?, r, ?), kind_class(?, r), kind_of(r, ?), lit(r, r, -), comment_of(r, -).
 
 %   resource-to-resource triples straight from rdf_db (rdf11's rdf/3 converts every object
 %   for literals, which these lookups never need; it was half of a query's time)
@@ -83,10 +82,6 @@ named(Kind, Name) :-
 robot(Name)  :- named(robot, Name).
 object(Name) :- named(object, Name).
 task(Name)   :- named(task, Name).
-
-names_json(Kind, JSON) :-
-    findall(N, named(Kind, N), Ns0), sort(Ns0, Ns),
-    to_json(Ns, JSON).
 
 program_name(X, Name) :-
     (   rdf(X, rh:programName, S^^_) -> atom_string(Name, S) ; name_of(X, Name) ).
@@ -191,21 +186,31 @@ role_path(X, Role, [X|Path]) :- uses(X, Y), triple(Y, rh:requiresRole, Role), ro
 %!  action_verdict(+Task, +Object, +Robot, -Name, -Missing) is nondet.
 %   For every primitive action of Task (IRIs), Missing lists the explanation chains of
 %   what Robot lacks for it and what Object does not provide.  A chain is a list:
-%   uses(Path) (the used things, from the action down), then needs(C), then the steps
-%   of lacking/3, or no_feature(Object, Role).
+%   uses(Path) (the used things, from the action down), then needs(C) and the steps of
+%   lacking/3, or no_feature(Object, Role), or beyond_limit(Joint, Limit, Target).
 action_verdict(T, O, R, Name, Missing) :-
     primitive_action(T, Name, A),
     findall(Len-Chain, missing_chain(T, O, R, A, Len, Chain), LCs),
-    shortest_per_end(LCs, Missing).
+    shortest_per_end(LCs, Explained),
+    unexplained(T, O, R, A, Explained, Rest),
+    append(Explained, Rest, Missing).
 
-missing_chain(_T, _O, R, A, Len, [uses(Path), needs(C)|Why]) :-
-    lacking_requirement(A, R, C),
-    need(A, C, Path),
-    lacking(R, C, Why),
-    length(Path, Len).
+missing_chain(_T, _O, R, A, Len, Chain) :-
+    capability_chain(A, R, Len, Chain).
 missing_chain(T, O, _R, A, Len, [uses(Path), no_feature(O, Role)]) :-
     unbound_role(T, O, A, Role),
     role_path(A, Role, Path),
+    length(Path, Len).
+missing_chain(T, O, _R, A, 3, [uses([A, Tpl, C]), beyond_limit(J, Upper, Target)]) :-
+    triple(A, rh:hasTemplate, Tpl),
+    opening_beyond_limit(T, O, Tpl, C, J, Upper, Target).
+
+%!  capability_chain(+X, +Robot, -Len, -Chain) is nondet.
+%   A capability X needs (through what it uses) that Robot lacks, explained.
+capability_chain(X, R, Len, [uses(Path), needs(C)|Why]) :-
+    lacking_requirement(X, R, C),
+    need(X, C, Path),
+    lacking(R, C, Why),
     length(Path, Len).
 
 %   the capabilities X needs (directly or not) that the robot does not have
@@ -215,6 +220,49 @@ unbound_role(T, O, A, Role) :-
     bound_objects(T, O, Objects),
     triple(A, rh:requiresRole, Role), triple(Role, rdf:type, rh:'FeatureRole'),
     \+ feature_playing(Objects, Role, _).
+
+%!  unexplained(+T, +O, +R, +A, +Chains, -More) is det.
+%   The verdict must not depend on finding a path: a lacking requirement or an unbound role
+%   that no chain mentions (say, a capability asserted on the robot without its
+%   prerequisites) still makes the action infeasible, explained from the action itself.
+unexplained(T, O, R, A, Chains, More) :-
+    findall(C, ( lacking_requirement(A, R, C), \+ mentions(Chains, C) ), Cs0), sort(Cs0, Cs),
+    findall([uses([A]), needs(C)|Why],
+            ( member(C, Cs), \+ ( member(D, Cs), D \== C, requires(D, C) ), once(lacking(R, C, Why)) ),
+            CapChains),
+    findall([uses([A]), no_feature(O, Role)],
+            ( unbound_role(T, O, A, Role), \+ mentions(Chains, Role) ),
+            RoleChains),
+    append(CapChains, RoleChains, More).
+
+mentions(Chains, X) :-
+    member(Chain, Chains), sub_term(Step, Chain),
+    ( Step = needs(X) ; Step = no_feature(_, X) ; Step = (X-_) ), !.
+
+%!  opening_beyond_limit(+T, +O, +Tpl, -C, -Joint, -Upper, -Target) is nondet.
+%   A constraint of the template drives a projection on the object's opening axis to a
+%   numeric target beyond the travel of the joint that moves the handle (a drawer that
+%   opens 5 cm cannot be pulled 20 cm).
+opening_beyond_limit(T, O, Tpl, C, J, Upper, Target) :-
+    triple(Tpl, rh:hasConstraint, C),
+    lit(C, rh:target, Target), number(Target),
+    triple(C, rh:onExpression, E),
+    triple(E, rh:expressionType, rh:point_on_line_projection),
+    triple(E, rh:p1, Prim), triple(Prim, rh:bindsRole, rh:'OpeningAxis'),
+    bound_objects(T, O, Objects),
+    once(feature_playing(Objects, rh:'HandlePoint', F)),
+    triple(F, rh:locatedIn, Link),
+    moving_joint(Link, J),
+    lit(J, rh:upperLimit, Upper),
+    Target > Upper + 1.0e-9.
+
+%   the first movable joint from a link up towards the root (fixed joints carry along)
+moving_joint(Link, J) :-
+    triple(Link, rh:movedByJoint, J0),
+    (   triple(J0, rdf:type, rh:'FixedJoint')
+    ->  triple(J0, rh:parentLink, Parent), moving_joint(Parent, J)
+    ;   J = J0
+    ).
 
 %   The same missing need is reached along many paths (every constraint that uses the
 %   behaviour): keep the shortest path for each distinct end of chain, in first-found order.
@@ -289,7 +337,9 @@ action_json(action(N, Missing), json([name=N, feasible = @(F), missing=MJ])) :-
     ( Missing == [] -> F = true ; F = false ),
     maplist(chain_json, Missing, MJ).
 
-chain_json(Chain, Steps) :- foldl(step_json, Chain, Steps, []) -> true ; Steps = [].
+chain_json(Chain, Steps) :-
+    (   foldl(step_json, Chain, Steps, []) -> true
+    ;   throw(error(robohow_unwritable_chain(Chain), _)) ).
 
 % a chain step becomes one or more JSON step objects (a uses path becomes one per node)
 step_json(uses(Path), Out, Tail) :- !,
@@ -305,6 +355,8 @@ step_json(no_control_framework(R), [json([step=no_control_framework, robot=RN])|
     name_of(R, RN).
 step_json(no_feature(O, Role), [json([step=no_feature, object=ON, role=RoN, comment=Cm])|T], T) :-
     name_of(O, ON), name_of(Role, RoN), comment_of(Role, Cm).
+step_json(beyond_limit(J, Upper, Target), [json([step=beyond_limit, joint=JN, limit=Upper, target=Target])|T], T) :-
+    name_of(J, JN).
 step_json(not_derived(R, C), [json([step=not_derived, robot=RN, capability=CN])|T], T) :-
     name_of(R, RN), name_of(C, CN).
 
@@ -542,7 +594,10 @@ step_entries(Scene, NSteps, Repeat, step(I, TaskName, A),
 
 spec_json(TaskN, ObjN, JSON) :-
     args_iris(TaskN, ObjN, T, O),
-    spec_program(T, O, P),
+    (   spec_program(T, O, P) -> true
+    ;   throw(error(robohow_cannot_bind(TaskN, ObjN),
+                    context(spec_json/3, 'a template role has no feature of the object, or a template is incomplete')))
+    ),
     to_json(P, JSON).
 
 % ------------------------------------------------------------------------------------------
@@ -559,8 +614,7 @@ program_feasibility_json(RobotN, Names, JSON) :-
     findall(N, ( member(N0, Names), atom_string(N, N0), \+ language_thing(N, _) ), Unknown),
     findall(Len-Chain,
             ( member(N0, Names), atom_string(N, N0), language_thing(N, X),
-              lacking_requirement(X, R, C), need(X, C, Path), lacking(R, C, Why),
-              length(Path, Len), Chain = [uses(Path), needs(C)|Why] ),
+              capability_chain(X, R, Len, Chain) ),
             LCs),
     shortest_per_end(LCs, Missing),
     findall(C, platform_missing(R, C), Platform),
@@ -570,4 +624,11 @@ program_feasibility_json(RobotN, Names, JSON) :-
                   actions=[json([name=program, feasible = @(F), missing=MJ])],
                   unknown=Unknown]), JSON).
 
-language_thing(N, X) :- atom_string(N, S), rdf(X, rh:languageName, S^^_).
+%   an external value of a program is named <object>/<value>; the KB names it {object}/<value>
+language_thing(N, X) :-
+    (   atom_string(N, S), rdf(X, rh:languageName, S^^_)
+    ->  true
+    ;   atomic_list_concat([_Object, Value], '/', N), Value \== '',
+        atomic_list_concat(['{object}', Value], '/', Pattern), atom_string(Pattern, PS),
+        rdf(X, rh:languageName, PS^^_)
+    ).

@@ -60,13 +60,13 @@ from collections import defaultdict
 from dataclasses import dataclass
 from decimal import Decimal
 from pathlib import Path
-from typing import Any, Iterable, Optional, Sequence
+from typing import Any, Callable, Iterable, Optional, Sequence
 
 from rdflib import OWL, RDF, RDFS, XSD, Graph, Literal, URIRef
 from rdflib.term import Node
 
 from .kb import (
-    _NUMERIC,
+    NUMERIC_DATATYPES,
     RH,
     SHIPPED_FILES,
     InconsistentKnowledgeBaseError,
@@ -74,7 +74,7 @@ from .kb import (
     KnowledgeBaseError,
     PathLike,
     ReasonerUnavailableError,
-    _in_range,
+    literal_in_range,
 )
 
 __all__ = [
@@ -506,7 +506,7 @@ class _Checker:
         v = self.one(s, p, required=required)
         if v is None:
             return None
-        if isinstance(v, Literal) and v.datatype in _NUMERIC and v.ill_typed is not True:
+        if isinstance(v, Literal) and v.datatype in NUMERIC_DATATYPES and v.ill_typed is not True:
             return float(v.toPython())
         if p not in self.ranges:  # no declared range: nobody else reports it
             self.err(f"{self.short(s)} {self.short(p)} {self.short(v)}: not a number")
@@ -559,7 +559,7 @@ class _Checker:
             if not isinstance(o, Literal) or p not in self.data_props or p not in self.ranges:
                 continue
             rng = self.ranges[p]
-            if not _in_range(o, rng):
+            if not literal_in_range(o, rng):
                 hint = (" (write 0.2, not 2e-1: OWL keeps xsd:double apart from xsd:decimal)"
                         if o.datatype in (XSD.double, XSD.float) and rng == XSD.decimal else "")
                 self.err(f"{self.short(s)} {self.short(p)} {self.short(o)}: not an "
@@ -864,7 +864,8 @@ def _object_names(g: Graph, base: KnowledgeBase) -> list[str]:
 
 
 def add_object(path: PathLike, *, layer_dir: Optional[PathLike] = None,
-               cache_dir: Optional[PathLike] = None) -> AddResult:
+               cache_dir: Optional[PathLike] = None,
+               check: Optional[Callable[[KnowledgeBase, list[str]], list[str]]] = None) -> AddResult:
     """Check the object description ``path`` and store it in the user layer.
 
     ``path``: Turtle (``.ttl``), RDF/XML (``.owl``/``.rdf``) or the short YAML form
@@ -874,12 +875,19 @@ def add_object(path: PathLike, *, layer_dir: Optional[PathLike] = None,
     The file is parsed, checked by :func:`check_object_graph` against the shipped files +
     the layer, and reasoned over by HermiT together with them; only then is its Turtle
     written to ``<layer_dir>/<object>.ttl`` (a temporary file in the same directory,
-    then ``os.replace``).  Raises :class:`ExtensionError` before anything is written;
-    :class:`~ontology.kb.ReasonerUnavailableError` without Java.
+    then ``os.replace``).  ``check(kb, objects)``, when given, is a last check on the
+    reasoned knowledge base with the new objects (the command line makes sure the
+    simulation can build them); the problems it returns reject the file too.  Raises
+    :class:`ExtensionError` before anything is written (also for a layer path that is not
+    a writable directory); :class:`~ontology.kb.ReasonerUnavailableError` without Java,
+    :class:`~ontology.kb.KnowledgeBaseError` when the layer's existing files are broken.
     """
     source = Path(path)
-    text, graph = _to_turtle(source)
     layer = Path(layer_dir) if layer_dir is not None else default_layer_dir()
+    problem = _layer_problem(layer)
+    if problem:
+        raise ExtensionError([problem], source=str(source))
+    text, graph = _to_turtle(source)
     existing = layer_files(layer)
     base = KnowledgeBase.load([*SHIPPED_FILES, *existing], cache_dir=cache_dir)
 
@@ -906,11 +914,30 @@ def add_object(path: PathLike, *, layer_dir: Optional[PathLike] = None,
         except KnowledgeBaseError as e:
             raise ExtensionError([str(e).replace(str(candidate), str(source))],
                                  source=str(source)) from None
+        if check is not None:
+            problems = check(kb, names)
+            if problems:
+                raise ExtensionError(problems, source=str(source))
 
     _write_atomically(target, text)
     # the graph is the one HermiT just produced; only the file list changes
     kb = dataclasses.replace(kb, paths=tuple([*SHIPPED_FILES, *layer_files(layer)]))
     return AddResult(objects=names, path=target, kb=kb)
+
+
+def _layer_problem(layer: Path) -> Optional[str]:
+    """Why ``layer`` cannot hold the user layer, or ``None`` (a missing directory is
+    created on the first accepted file, if its nearest existing parent is writable)."""
+    if layer.exists():
+        if not layer.is_dir():
+            return f"the layer {layer} is not a directory"
+        return None if os.access(layer, os.W_OK | os.X_OK) else f"the layer {layer} is not writable"
+    parent = layer.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+        return f"cannot create the layer {layer} ({parent} is not a writable directory)"
+    return None
 
 
 def _write_atomically(target: Path, text: str) -> None:
@@ -923,6 +950,9 @@ def _write_atomically(target: Path, text: str) -> None:
             f.write(text)
             f.flush()
             os.fsync(f.fileno())
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it 0600; a layer file is an ordinary file
         os.replace(tmp, target)
     except BaseException:
         try:

@@ -22,6 +22,7 @@ from __future__ import annotations
 import hashlib
 import io
 import os
+import re
 import shutil
 import tempfile
 import time
@@ -271,10 +272,10 @@ def _materialise(asserted: Graph, inferred: Graph) -> Graph:
 # ------------------------------------------------------------------------------------------
 # explaining an inconsistency from the asserted facts
 # ------------------------------------------------------------------------------------------
-_NUMERIC = {XSD.decimal, XSD.integer, XSD.int, XSD.long, XSD.short, XSD.byte,
+NUMERIC_DATATYPES = {XSD.decimal, XSD.integer, XSD.int, XSD.long, XSD.short, XSD.byte,
             XSD.nonNegativeInteger, XSD.positiveInteger, XSD.negativeInteger,
             XSD.nonPositiveInteger, XSD.unsignedInt, XSD.unsignedLong}
-_INTEGER = _NUMERIC - {XSD.decimal}
+_INTEGER = NUMERIC_DATATYPES - {XSD.decimal}
 
 
 def _rdf_list(g: Graph, head: Node) -> list[Node]:
@@ -365,7 +366,7 @@ def _diagnose(g: Graph) -> tuple[list[str], list[str]]:
         values: dict[Node, set] = defaultdict(set)
         for s, o in g.subject_objects(p):
             if isinstance(o, Literal):
-                values[s].add(o.toPython() if o.datatype in _NUMERIC else o)
+                values[s].add(o.toPython() if o.datatype in NUMERIC_DATATYPES else o)
         for s, vals in values.items():
             if len(vals) > 1:
                 causes.append(f"{_short(g, s)} has {len(vals)} different values for the functional "
@@ -376,7 +377,7 @@ def _diagnose(g: Graph) -> tuple[list[str], list[str]]:
         if rng is None:
             continue
         for s, o in g.subject_objects(p):
-            if isinstance(o, Literal) and not _in_range(o, rng):
+            if isinstance(o, Literal) and not literal_in_range(o, rng):
                 causes.append(f"{_short(g, s)} {_short(g, p)} {o.n3()}: not a {_short(g, rng)}")
                 culprits.append(_short(g, s))
     return sorted(set(causes)), sorted(set(culprits))
@@ -389,10 +390,11 @@ def _as(g: Graph, cls: Node, source: Node, how: str) -> str:
     return f"a {_short(g, cls)} (being the {how})"
 
 
-def _in_range(lit: Literal, rng: Node) -> bool:
+def literal_in_range(lit: Literal, rng: Node) -> bool:
+    """Whether ``lit`` is a value of the data range ``rng`` (the ranges the ontology uses)."""
     dt = lit.datatype or XSD.string
     if rng == XSD.decimal:
-        return dt in _NUMERIC and lit.ill_typed is not True
+        return dt in NUMERIC_DATATYPES and lit.ill_typed is not True
     if rng == XSD.integer:
         return dt in _INTEGER and lit.ill_typed is not True
     if rng in (XSD.string, XSD.boolean, XSD.double, XSD.float):
@@ -561,13 +563,25 @@ class KnowledgeBase:
         DESCRIBE a list of triples.
         """
         init = {k: (self.iri(v) if isinstance(v, str) else v) for k, v in bindings.items()}
+        if re.search(r"\bSERVICE\b", query, re.IGNORECASE):
+            # rdflib would fetch from the network; the knowledge base is local
+            raise KnowledgeBaseError("bad SPARQL query: SERVICE (federated queries) is not supported")
         try:
             result = self.graph.query(query, initNs=_PREFIXES, initBindings=init or None)
+            if result.type == "ASK":
+                return [(bool(result.askAnswer),)]
+            # rdflib evaluates lazily: errors (a bad regex, ...) surface while reading
+            return [tuple(row) for row in result]
         except Exception as e:  # pyparsing / rdflib errors
             raise KnowledgeBaseError(f"bad SPARQL query: {e}") from None
-        if result.type == "ASK":
-            return [(bool(result.askAnswer),)]
-        return [tuple(row) for row in result]
+
+    def sparql_variables(self, query: str) -> list[str]:
+        """The names of a SELECT query's result columns (empty for ASK, CONSTRUCT, DESCRIBE)."""
+        try:
+            result = self.graph.query(query, initNs=_PREFIXES)
+        except Exception as e:
+            raise KnowledgeBaseError(f"bad SPARQL query: {e}") from None
+        return [str(v) for v in (result.vars or [])] if result.type == "SELECT" else []
 
     def export_turtle(self, path: PathLike) -> Path:
         """Write :attr:`graph` as Turtle (for SWI-Prolog's ``rdf_load/2``); return the path."""

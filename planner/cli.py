@@ -12,18 +12,9 @@ import time
 from pathlib import Path
 
 from controller.language import ProgramError, json_schema, load_program
-
-EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
-
-
-def _err(msg: str) -> None:
-    print(f"robohow: {msg}", file=sys.stderr)
-
-
-def _report(exc: ProgramError, file) -> None:
-    """One line per error; file-level errors already name the file."""
-    for path, msg in exc.errors:
-        _err(f"{file}: {path}: {msg}" if path else msg)
+from planner.console import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERNAL, EXIT_OK, CommandError
+from planner.console import err as _err
+from planner.console import report_program_errors as _report
 
 
 def cmd_validate(args) -> int:
@@ -204,8 +195,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from planner.kb_cli import CommandError
-
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)

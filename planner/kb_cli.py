@@ -11,25 +11,19 @@ import sys
 from pathlib import Path
 from typing import Optional
 
-EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
-
-
-def _err(msg: str) -> None:
-    print(f"robohow: {msg}", file=sys.stderr)
-
-
-def _note(msg: str) -> None:
-    print(f"robohow: {msg}", file=sys.stderr, flush=True)
-
-
-class CommandError(Exception):
-    """Bad input: the message is printed and the command exits 2."""
+from planner.console import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, CommandError
+from planner.console import err as _err
+from planner.console import err as _note  # progress and notes go to standard error too
+from planner.console import report_program_errors
 
 
 def layer_dir(args) -> Path:
     from ontology.extension import default_layer_dir
 
-    return Path(args.kb) if getattr(args, "kb", None) else default_layer_dir()
+    path = Path(args.kb) if getattr(args, "kb", None) else default_layer_dir()
+    if path.exists() and not path.is_dir():
+        raise CommandError(f"the knowledge-base layer {path} is not a directory")
+    return path
 
 
 def load_kb(args):
@@ -54,14 +48,16 @@ def open_reasoner(args):
         raise CommandError(str(exc)) from None
 
 
-def _names(reasoner, args, *, robot: bool = True) -> None:
-    """Check the task, object and robot names (exit 2 with the known ones)."""
+def _names(reasoner, args, *, robot: bool = True, allow_all: bool = False) -> None:
+    """Check the task, object and robot names (exit 2 with the known ones); ``all`` is a
+    robot name only where ``allow_all``."""
     from ontology.kb import UnknownNameError
 
+    if robot and args.robot == "all" and not allow_all:
+        raise CommandError(f"{args.command} needs one robot, not all")
     try:
-        reasoner._task_object(args.task, getattr(args, "object", None))
-        if robot and args.robot != "all":
-            reasoner._check(args.robot, reasoner._robots, "robot")
+        reasoner.check_names(task=args.task, obj=getattr(args, "object", None),
+                             robot=args.robot if robot and args.robot != "all" else None)
     except UnknownNameError as exc:
         raise CommandError(str(exc)) from None
 
@@ -81,7 +77,9 @@ def cmd_kb_list(args) -> int:
         return EXIT_OK
     width = max((len(r["name"]) for r in rows), default=0)
     for r in rows:
-        extra = {"robots": lambda r: ("simulated" if r["simulation_model"] else "reasoning only")
+        extra = {"robots": lambda r: ("simulated" if r["simulated"] else
+                                      "model not set up in the simulation yet" if r["simulation_model"]
+                                      else "reasoning only")
                  + f"; {len(r['capabilities'])} capabilities",
                  "objects": lambda r: f"{', '.join(r['classes'])}; frames {r['scene_name']}/..."
                  + ("" if r["layer"] == "shipped" else f"; from {r['layer']}"),
@@ -101,8 +99,9 @@ def _listing(kb, what: str) -> list[dict]:
         return str(g.value(node, RDFS.label) or kb.name(node))
 
     if what == "robots":
-        return [{"name": n, "label": label(kb.iri(n)),
-                 "simulation_model": str(g.value(kb.iri(n), RH.simulationModel) or "") or None,
+        models = simulated_robots(kb)
+        return [{"name": n, "label": label(kb.iri(n)), "simulation_model": models.get(n),
+                 "simulated": check_simulated(kb, n) is None,
                  "capabilities": kb.capabilities(n)} for n in kb.robots()]
     if what == "objects":
         shipped = {p.resolve() for p in SHIPPED_FILES}
@@ -158,44 +157,93 @@ def _object_layers(kb, shipped: set) -> dict[str, str]:
 def cmd_kb_query(args) -> int:
     from ontology.kb import KnowledgeBaseError
 
+    from rdflib import Literal, URIRef
+
+    from ontology.kb import RH
+
     kb = load_kb(args)
     try:
         rows = kb.sparql(args.sparql)
+        header = kb.sparql_variables(args.sparql)
     except KnowledgeBaseError as exc:
         raise CommandError(str(exc)) from None
 
-    def show(v) -> str:
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if v is None:
-            return ""
-        text = str(v)
-        return kb.name(v) if text.startswith("https://robohow.invalid/ontology#") else text
+    def value(v):
+        """rh: IRIs by name, literals as JSON values, unbound as null."""
+        if v is None or isinstance(v, bool):
+            return v
+        if isinstance(v, URIRef) and str(v).startswith(str(RH)):
+            return kb.name(v)
+        if isinstance(v, Literal):
+            py = v.toPython()
+            return py if isinstance(py, (bool, int, float, str)) else str(v)
+        return str(v)
 
     if args.json:
-        _dump([[show(v) for v in row] for row in rows])
-    else:
-        for row in rows:
-            print("\t".join(show(v) for v in row))
+        table = [[value(v) for v in row] for row in rows]
+        _dump([dict(zip(header, r)) for r in table] if header else table)
+        return EXIT_OK
+
+    def text(v) -> str:
+        v = value(v)
+        return "" if v is None else ("true" if v is True else "false" if v is False else str(v))
+
+    if header:
+        print("\t".join(header))
+    for row in rows:
+        print("\t".join(text(v) for v in row))
     return EXIT_OK
 
 
 def cmd_kb_add(args) -> int:
+    from knowledge.reasoner import Reasoner
     from ontology.extension import ExtensionError, add_object
+    from ontology.kb import KnowledgeBaseError
 
     path = Path(args.file)
     try:
-        result = add_object(path, layer_dir=layer_dir(args))
+        result = add_object(path, layer_dir=layer_dir(args), check=_buildable)
     except ExtensionError as exc:
         _err(f"{path}: rejected, the knowledge base is unchanged:")
         for e in exc.errors:
             print(f"  - {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    names = ", ".join(result.objects)
-    print(f"added {names} to the user knowledge base ({result.path})")
-    print(f"  try: robohow actions open_drawer --object {result.objects[0]}   "
-          f"(and robohow feasible / spec / run with --object {result.objects[0]})")
+    except (KnowledgeBaseError, OSError) as exc:  # no Java, a broken layer file, a full disk
+        raise CommandError(f"{path}: not added: {exc}") from None
+    print(f"added {', '.join(result.objects)} to the user knowledge base ({result.path})")
+    # what the new objects are good for, at once: the tasks the robots can do on them
+    reasoner = Reasoner(result.kb)
+    simulated = [r for r in result.kb.robots() if check_simulated(result.kb, r) is None]
+    for obj in result.objects:
+        for task in result.kb.tasks():
+            rows = reasoner.matrix(task, obj=obj)
+            if all(any(c[-1]["step"] == "no_feature" for a in f.actions for c in a.missing) for f in rows):
+                continue  # the object has nothing this task binds
+            able = [f.robot for f in rows if f.feasible]
+            if able:
+                runs = [r for r in able if r in simulated]
+                print(f"  {task} on {obj}: feasible with {', '.join(able)}"
+                      + (f"; try: robohow run {task} --object {obj} --robot {runs[0]}" if runs else ""))
+            else:
+                print(f"  {task} on {obj}: not feasible with any robot; robohow feasible {task} "
+                      f"--object {obj} --robot all says why")
     return EXIT_OK
+
+
+def _buildable(kb, objects: list[str]) -> list[str]:
+    """An object of a class the simulation builds must build (else it could be planned but
+    not run); other classes are for reasoning only, for now."""
+    from sim.chest import ChestModel, UnbuildableObjectError, buildable_class
+
+    problems = []
+    for obj in objects:
+        if not buildable_class(kb, obj):
+            continue
+        try:
+            ChestModel.from_kb(kb, obj)
+        except UnbuildableObjectError as exc:
+            problems.append(f"the simulation cannot build it: {exc}")
+    return problems
 
 
 # ------------------------------------------------------------------------------------------
@@ -248,7 +296,7 @@ def _chain(chain) -> str:
 
 def cmd_feasible(args) -> int:
     reasoner = open_reasoner(args)
-    _names(reasoner, args)
+    _names(reasoner, args, allow_all=True)
     if args.robot == "all":
         rows = reasoner.matrix(args.task, obj=args.object)
         if args.json:
@@ -276,8 +324,6 @@ def cmd_spec(args) -> int:
 
     reasoner = open_reasoner(args)
     _names(reasoner, args)
-    if args.robot == "all":
-        raise CommandError("spec needs one robot, not all")
     f = reasoner.feasibility(args.task, robot=args.robot, obj=args.object)
     if not f.feasible:
         print_request_for_help(reasoner, f)
@@ -289,7 +335,10 @@ def cmd_spec(args) -> int:
         raise RuntimeError(f"the knowledge base emitted an invalid program: {exc}") from None
     text = json.dumps(data, indent=2, ensure_ascii=False) + "\n"
     if args.out:
-        Path(args.out).write_text(text)
+        try:
+            Path(args.out).write_text(text)
+        except OSError as exc:
+            raise CommandError(f"cannot write {args.out}: {exc.strerror or exc}") from None
         print(f"wrote {args.out}", file=sys.stderr)
     else:
         sys.stdout.write(text)
@@ -313,9 +362,8 @@ def print_request_for_help(reasoner, f, *, file=None, override: bool = False) ->
     if f.object:
         able = [g.robot for g in reasoner.matrix(f.task, obj=f.object) if g.feasible]
         if able:
-            simulated = set(reasoner.kb.sparql("SELECT ?r WHERE { ?r rh:simulationModel ?m }"))
-            sim_names = {reasoner.kb.name(r[0]) for r in simulated}
-            names = ", ".join(f"{r}{'' if r in sim_names else ' (not simulated)'}" for r in able)
+            names = ", ".join(r + ("" if check_simulated(reasoner.kb, r) is None else " (not simulated)")
+                              for r in able)
             print(f"  - or give the task to a robot that can: {names}", file=file)
     if override:
         print("(to run it in simulation all the same: --no-feasibility-check)", file=file)
@@ -340,15 +388,18 @@ def resolve_run(args):
         try:
             program = load_program(args.program)
         except ProgramError as exc:
-            from planner.cli import _report
-
-            _report(exc, args.program)
+            report_program_errors(exc, args.program)
             return EXIT_BAD_INPUT, None, {}
         f = reasoner.program_feasibility(program, robot=args.robot)
         program_source, data = str(args.program), None
     else:
         f = reasoner.feasibility(task, robot=args.robot, obj=obj)
         program = data = None
+    object_side = [c for a in f.actions for c in a.missing if c[-1]["step"] == "no_feature"]
+    if not f.feasible and object_side:
+        # no program can be emitted for features the object lacks: the override cannot help
+        print_request_for_help(reasoner, f)
+        return EXIT_FAILED, None, {}
     if not f.feasible:
         if args.no_feasibility_check:
             _note(f"the knowledge base says {args.robot} cannot do this; running anyway (--no-feasibility-check):")
@@ -357,6 +408,9 @@ def resolve_run(args):
         else:
             print_request_for_help(reasoner, f, override=True)
             return EXIT_FAILED, None, {}
+    elif not args.quiet:
+        what = f"{task} on {obj}" if not args.program else f"the program {program.name!r}"
+        _note(f"the knowledge base says {args.robot} can do {what}")
     why_not = check_simulated(reasoner.kb, args.robot)
     if why_not:
         raise CommandError(f"cannot run: {why_not}")

@@ -36,7 +36,7 @@ import pybullet as p  # noqa: E402
 from .bullet_robot import _link_pose, _link_state
 from .world import World
 
-__all__ = ["ChestModel", "ChestBody", "load_chest", "LINKS", "UnbuildableObjectError", "scene_name_of"]
+__all__ = ["ChestModel", "ChestBody", "load_chest", "LINKS", "UnbuildableObjectError", "scene_name_of", "buildable_class"]
 
 LINKS = ("body", "drawer", "handle", "handle_rest")
 JOINTS = ("drawer_joint", "handle_joint", "handle_rest_joint")
@@ -240,6 +240,16 @@ class ChestModel:
 </robot>
 """
         return urdf
+
+
+def buildable_class(kb, obj: str) -> bool:
+    """Whether the simulation has a model for the class of the KB object ``obj`` (today:
+    chests of drawers, :meth:`ChestModel.from_kb`)."""
+    from rdflib import RDF
+
+    from ontology.kb import RH
+
+    return (RH[obj], RDF.type, RH.ChestOfDrawers) in kb.graph
 
 
 def scene_name_of(kb, obj: str) -> str:

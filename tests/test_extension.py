@@ -286,10 +286,11 @@ def test_good_examples_are_accepted(accepted, cache_dir):
 @requires_java
 def test_an_accepted_object_binds_the_open_drawer_templates(accepted):
     from controller.language import program_from_data
-    from test_ontology import _reference_program
+    from knowledge.reasoner import Reasoner
 
-    program = program_from_data(_reference_program(accepted.kb, "open_drawer", "bedside_cabinet"))
+    program = program_from_data(Reasoner(accepted.kb).spec("open_drawer", robot="panda", obj="bedside_cabinet"))
     assert program.primitives["handle_position"].object_frame == "cabinet/handle"
+    assert program.primitives["opening_axis"].object_frame == "cabinet/handle_rest"
 
 
 @requires_java

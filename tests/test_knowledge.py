@@ -9,6 +9,7 @@ a behaviour).
 from __future__ import annotations
 
 import json
+import os
 import re
 import shutil
 import subprocess
@@ -290,6 +291,9 @@ def test_cli_kb_add_then_plan_and_run_the_new_object(tmp_path, capsys):
     assert "added bedside_cabinet" in capsys.readouterr().out
     before = _snapshot(layer)
     assert list(before) == ["bedside_cabinet.ttl"]
+    umask = os.umask(0)
+    os.umask(umask)
+    assert (layer / "bedside_cabinet.ttl").stat().st_mode & 0o777 == 0o666 & ~umask  # an ordinary file
     for broken in sorted((REPO / "examples" / "broken").iterdir()):
         assert main(["kb", "add", str(broken), *kb]) == 2, broken
         assert "rejected" in capsys.readouterr().err
@@ -314,3 +318,74 @@ def test_cli_kb_add_then_plan_and_run_the_new_object(tmp_path, capsys):
     # without the layer the object is unknown
     assert main(["feasible", "open_drawer", "--object", "bedside_cabinet", "--robot", "panda",
                  "--kb", str(tmp_path / "empty")]) == 2
+
+
+# ------------------------------------------------------------------------------ edge cases
+def test_a_drawer_too_short_for_the_task_is_explained(tmp_path, capsys):
+    """The object-side limit: open_drawer pulls 0.20 m; a drawer that opens 5 cm cannot."""
+    short = tmp_path / "short_cabinet.yaml"
+    short.write_text((REPO / "examples" / "bedside_cabinet.yaml").read_text()
+                     .replace("bedside_cabinet", "short_cabinet").replace("travel: 0.25", "travel: 0.05")
+                     .replace("scene_name: cabinet", "scene_name: short"))
+    kb = ["--kb", str(tmp_path / "layer")]
+    assert main(["kb", "add", str(short), *kb]) == 0
+    out = capsys.readouterr().out
+    assert "open_drawer on short_cabinet: not feasible with any robot" in out
+    assert main(["feasible", "open_drawer", "--object", "short_cabinet", "--robot", "panda", *kb]) == 1
+    out = capsys.readouterr().out
+    assert ("open      missing:\n      constraint pull_open -> drives the opening to 0.2, beyond the upper "
+            "limit 0.05 of short_cabinet_drawer_joint") in out
+    assert "approach  ok" in out and "grasp     ok" in out
+
+
+def test_kb_add_refuses_a_chest_the_simulation_cannot_build(tmp_path, capsys):
+    text = (REPO / "examples" / "filing_drawer.ttl").read_text()
+    moved = text.replace("rh:x 0.30 ; rh:y 0.0 ; rh:z 0.57", "rh:x 0.31 ; rh:y 0.0 ; rh:z 0.57", 1)
+    assert moved != text
+    path = tmp_path / "moved.ttl"
+    path.write_text(moved)
+    layer = tmp_path / "layer"
+    assert main(["kb", "add", str(path), "--kb", str(layer)]) == 2
+    err = capsys.readouterr().err
+    assert "the simulation cannot build it" in err and "0.31" in err
+    assert not layer.exists()
+
+
+def test_bad_layer_paths_and_outputs_are_bad_input(tmp_path, capsys):
+    a_file = tmp_path / "a_file"
+    a_file.write_text("")
+    assert main(["kb", "objects", "--kb", str(a_file)]) == 2
+    assert main(["kb", "add", str(REPO / "examples" / "bedside_cabinet.yaml"), "--kb", str(a_file)]) == 2
+    assert "not a directory" in capsys.readouterr().err and a_file.read_text() == ""
+    assert main(["spec", "open_drawer", "--robot", "panda", "--out", str(tmp_path / "no" / "p.json")]) == 2
+    assert main(["run", "drawer", "--robot", "all"]) == 2
+    assert main(["spec", "drawer", "--robot", "all"]) == 2  # "drawer" is run's short name only
+    assert main(["kb", "query", "SELECT ?o WHERE { ?o rh:sceneName ?n FILTER(regex(?n, '(')) }"]) == 2
+    assert main(["kb", "query", "SELECT * WHERE { SERVICE <http://127.0.0.1:9/> { ?a ?b ?c } }"]) == 2
+    assert "SERVICE" in capsys.readouterr().err
+    assert main(["kb", "query", "SELECT ?o ?asset WHERE { ?o a rh:Object OPTIONAL { ?o rh:modelAsset ?asset } }",
+                 "--json"]) == 0
+    rows = {r["o"]: r["asset"] for r in json.loads(capsys.readouterr().out)}
+    assert rows["printer"] == "printer/printer.obj" and rows["dough"] is None
+
+
+def test_program_feasibility_sees_object_values(reasoner):
+    """A program's external values are named <object>/<value>; the KB's {object}/<value>."""
+    program = program_from_data(reasoner.spec("operate_printer", robot="tiago"))
+    f = reasoner.program_feasibility(program, robot="panda")
+    assert not f.feasible
+    assert any("value object_detected -> needs Vision -> panda has no Camera" in e for e in f.explanations())
+
+
+def test_the_override_runs_what_the_robot_lacks_but_not_what_the_object_lacks(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["run", "open_drawer", "--object", "dough", "--robot", "panda", "--no-feasibility-check",
+                 "--out", str(out)]) == 1
+    assert "dough has no feature playing HandlePoint" in capsys.readouterr().err and not out.exists()
+    press = REPO / "examples" / "programs" / "press_drawer_front.yaml"
+    assert main(["run", "drawer", "--robot", "pr2", "--program", str(press), "--no-feasibility-check",
+                 "--seed", "1", "--out", str(out), "--quiet"]) == 0
+    captured = capsys.readouterr()
+    assert "running anyway" in captured.err and "pr2 has no ToolWrenchSensor" in captured.err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["feasibility"]["feasible"] is False and summary["success"] is True
