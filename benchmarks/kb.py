@@ -9,7 +9,9 @@ Measured here, in this run:
   first time);
 * ``reasoner_open_s``: the rules consulted and the inferred graph loaded into SWI-Prolog;
 * ``feasibility_us``: one ``Reasoner.feasibility`` call (rules + JSON + pyswip) on a
-  loaded knowledge base, p50 / p95, for a feasible and two infeasible pairs; the peer is
+  loaded knowledge base, p50 / p95, for a feasible and two infeasible pairs
+  (``first_query_us``: the first call, which also fills the rules' tables of what follows
+  from the knowledge base alone); the peer is
   rdflib answering the simpler question "which required capabilities does the robot
   lack" in SPARQL (no chains, no roles) on the same graph;
 * ``spec_ms``: emitting the drawer program;
@@ -78,11 +80,14 @@ def main() -> int:
 
         say(f"feasibility queries ({args.repeats} per pair) ...")
         out["feasibility_us"] = {}
+        out["first_query_us"] = {}  # fills the rules' tables for this knowledge base
         out["peer_sparql_missing_capabilities_us"] = {}
         query = ("SELECT DISTINCT ?c WHERE { ?t (rh:hasAction|rh:performs)+ ?a . ?a rh:requiresCapability ?c . "
                  "FILTER NOT EXISTS { ?r rh:hasCapability ?c } }")
         for task, robot in PAIRS:
+            t0 = time.perf_counter()
             reasoner.feasibility(task, robot=robot)
+            out["first_query_us"][f"{task}/{robot}"] = round((time.perf_counter() - t0) * 1e6, 1)
             samples = []
             for _ in range(args.repeats):
                 t0 = time.perf_counter()

@@ -42,6 +42,7 @@
 :- use_module(library(http/json)).
 :- use_module(library(apply)).
 :- use_module(library(lists)).
+:- use_module(library(ordsets)).
 :- use_module(library(pairs)).
 
 :- rdf_register_prefix(rh, 'https://robohow.invalid/ontology#').
@@ -157,10 +158,19 @@ ordered_action(Activity, A) :-
 %   The activity's primitive actions in order; a composite action contributes the actions
 %   of the activity it performs, named <composite>_<action>.
 primitive_action(Activity, Name, Action) :-
+    primitive_actions(Activity, Actions),
+    member(Name-Action, Actions).
+
+%   the list, once per knowledge base (a table keeps answers, but not their order)
+:- table primitive_actions/2.
+primitive_actions(Activity, Actions) :-
+    findall(Name-Action, primitive_action_(Activity, Name, Action), Actions).
+
+primitive_action_(Activity, Name, Action) :-
     ordered_action(Activity, A0),
     program_name(A0, N0),
     (   triple(A0, rh:performs, Sub)
-    ->  primitive_action(Sub, N1, Action),
+    ->  primitive_action_(Sub, N1, Action),
         atomic_list_concat([N0, '_', N1], Name)
     ;   Action = A0, Name = N0
     ).
@@ -171,8 +181,8 @@ primitive_action(Activity, Name, Action) :-
 bound_objects(T, O, [O|Others]) :-
     findall(X, triple(T, rh:usesObject, X), Others).
 
-feature_playing(Objects, Role, F) :-
-    member(O, Objects), triple(O, rh:hasFeature, F), triple(F, rh:hasRole, Role).
+feature_playing(Objects, Role, F) :-  % from the role: few features play it
+    triple(F, rh:hasRole, Role), triple(O, rh:hasFeature, F), memberchk(O, Objects).
 
 %!  role_path(+X, +Role, -Path) is nondet.
 %   Path of used things from X to a primitive spec that binds Role (entering only what
@@ -190,18 +200,19 @@ role_path(X, Role, [X|Path]) :- uses(X, Y), triple(Y, rh:requiresRole, Role), ro
 %   lacking/3, or no_feature(Object, Role), or beyond_limit(Joint, Limit, Target).
 action_verdict(T, O, R, Name, Missing) :-
     primitive_action(T, Name, A),
-    findall(Len-Chain, missing_chain(T, O, R, A, Len, Chain), LCs),
+    findall(Role, unbound_role(T, O, A, Role), Unbound),
+    findall(Len-Chain, missing_chain(T, O, R, A, Unbound, Len, Chain), LCs),
     shortest_per_end(LCs, Explained),
-    unexplained(T, O, R, A, Explained, Rest),
+    unexplained(O, R, A, Unbound, Explained, Rest),
     append(Explained, Rest, Missing).
 
-missing_chain(_T, _O, R, A, Len, Chain) :-
+missing_chain(_T, _O, R, A, _Unbound, Len, Chain) :-
     capability_chain(A, R, Len, Chain).
-missing_chain(T, O, _R, A, Len, [uses(Path), no_feature(O, Role)]) :-
-    unbound_role(T, O, A, Role),
+missing_chain(_T, O, _R, A, Unbound, Len, [uses(Path), no_feature(O, Role)]) :-
+    member(Role, Unbound),
     role_path(A, Role, Path),
     length(Path, Len).
-missing_chain(T, O, _R, A, 3, [uses([A, Tpl, C]), beyond_limit(J, Upper, Target)]) :-
+missing_chain(T, O, _R, A, _Unbound, 3, [uses([A, Tpl, C]), beyond_limit(J, Upper, Target)]) :-
     triple(A, rh:hasTemplate, Tpl),
     opening_beyond_limit(T, O, Tpl, C, J, Upper, Target).
 
@@ -221,40 +232,47 @@ unbound_role(T, O, A, Role) :-
     triple(A, rh:requiresRole, Role), triple(Role, rdf:type, rh:'FeatureRole'),
     \+ feature_playing(Objects, Role, _).
 
-%!  unexplained(+T, +O, +R, +A, +Chains, -More) is det.
+%!  unexplained(+O, +R, +A, +Unbound, +Chains, -More) is det.
 %   The verdict must not depend on finding a path: a lacking requirement or an unbound role
 %   that no chain mentions (say, a capability asserted on the robot without its
 %   prerequisites) still makes the action infeasible, explained from the action itself.
-unexplained(T, O, R, A, Chains, More) :-
-    findall(C, ( lacking_requirement(A, R, C), \+ mentions(Chains, C) ), Cs0), sort(Cs0, Cs),
+unexplained(O, R, A, Unbound, Chains, More) :-
+    findall(X, ( member(Chain, Chains), sub_term(Step, Chain), mentioned(Step, X) ), Xs0),
+    sort(Xs0, Mentioned),
+    findall(C, ( lacking_requirement(A, R, C), \+ ord_memberchk(C, Mentioned) ), Cs0), sort(Cs0, Cs),
     findall([uses([A]), needs(C)|Why],
             ( member(C, Cs), \+ ( member(D, Cs), D \== C, requires(D, C) ), once(lacking(R, C, Why)) ),
             CapChains),
     findall([uses([A]), no_feature(O, Role)],
-            ( unbound_role(T, O, A, Role), \+ mentions(Chains, Role) ),
+            ( member(Role, Unbound), \+ ord_memberchk(Role, Mentioned) ),
             RoleChains),
     append(CapChains, RoleChains, More).
 
-mentions(Chains, X) :-
-    member(Chain, Chains), sub_term(Step, Chain),
-    ( Step = needs(X) ; Step = no_feature(_, X) ; Step = (X-_) ), !.
+mentioned(needs(X), X).
+mentioned(no_feature(_, X), X).
+mentioned(X-_, X) :- atom(X).  % an alternative of none_of/1
 
 %!  opening_beyond_limit(+T, +O, +Tpl, -C, -Joint, -Upper, -Target) is nondet.
 %   A constraint of the template drives a projection on the object's opening axis to a
 %   numeric target beyond the travel of the joint that moves the handle (a drawer that
 %   opens 5 cm cannot be pulled 20 cm).
 opening_beyond_limit(T, O, Tpl, C, J, Upper, Target) :-
-    triple(Tpl, rh:hasConstraint, C),
-    lit(C, rh:target, Target), number(Target),
-    triple(C, rh:onExpression, E),
-    triple(E, rh:expressionType, rh:point_on_line_projection),
-    triple(E, rh:p1, Prim), triple(Prim, rh:bindsRole, rh:'OpeningAxis'),
+    opening_constraint(Tpl, C, Target),
     bound_objects(T, O, Objects),
     once(feature_playing(Objects, rh:'HandlePoint', F)),
     triple(F, rh:locatedIn, Link),
     moving_joint(Link, J),
     lit(J, rh:upperLimit, Upper),
     Target > Upper + 1.0e-9.
+
+%   a constraint of the template driving the projection on the opening axis to a number
+:- table opening_constraint/3.
+opening_constraint(Tpl, C, Target) :-
+    triple(Tpl, rh:hasConstraint, C),
+    triple(C, rh:onExpression, E),
+    triple(E, rh:expressionType, rh:point_on_line_projection),
+    triple(E, rh:p1, Prim), triple(Prim, rh:bindsRole, rh:'OpeningAxis'),
+    lit(C, rh:target, Target), number(Target).
 
 %   the first movable joint from a link up towards the root (fixed joints carry along)
 moving_joint(Link, J) :-
