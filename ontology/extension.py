@@ -653,22 +653,29 @@ class _Checker:
             else:
                 names[s] = link
 
+    def kinds(self, node: Node, what: str, known_types: Sequence[Node], generic: Node) -> set[Node]:
+        """The types of ``node`` among ``known_types`` (a joint's, a feature's), with an error
+        for an unknown type, for none and for more than one."""
+        known = self.shorts(known_types)
+        n = self.short(node)
+        types = set(self.g.objects(node, RDF.type)) - {OWL.NamedIndividual, generic}
+        kinds = types & set(known_types)
+        for t in sorted(types - kinds, key=str):
+            self.err(f"{n}: {what} type {self.short(t)} unknown (known: {known})"
+                     f"{self.did_you_mean(t, known_types)}")
+        if not types:
+            self.err(f"{n}: no {what} type (known: {known})")
+        elif len(kinds) > 1:
+            self.err(f"{n}: {len(kinds)} {what} types ({self.shorts(kinds)}); a {what} has exactly one")
+        return kinds
+
     def check_joints(self, obj: URIRef, links: set[Node], joints: set[Node]) -> dict[Node, list[Node]]:
         """Check the joints; return ``{child link: [joints]}`` for the tree check."""
         children: dict[Node, list[Node]] = defaultdict(list)
         names: dict[str, Node] = {}
-        known = self.shorts(JOINT_TYPES)
         for joint in sorted(joints, key=str):
             j = self.short(joint)
-            types = set(self.g.objects(joint, RDF.type)) - {OWL.NamedIndividual, RH.Joint}
-            kinds = types & set(JOINT_TYPES)
-            for t in sorted(types - kinds, key=str):
-                self.err(f"{j}: joint type {self.short(t)} unknown (known: {known})"
-                         f"{self.did_you_mean(t, JOINT_TYPES)}")
-            if not types:
-                self.err(f"{j}: no joint type (known: {known})")
-            elif len(kinds) > 1:
-                self.err(f"{j}: {len(kinds)} joint types ({self.shorts(kinds)}); a joint has exactly one")
+            kinds = self.kinds(joint, "joint", JOINT_TYPES, RH.Joint)
             jn = self.one(joint, RH.jointName)
             if jn is not None:
                 if str(jn) in names:
@@ -726,18 +733,9 @@ class _Checker:
             self.err(f"{self.short(link)}: not connected to the root link {self.short(root)} by joints")
 
     def check_features(self, obj: URIRef, links: set[Node], features: set[Node]) -> None:
-        known = self.shorts(FEATURE_TYPES)
         for feature in sorted(features, key=str):
             f = self.short(feature)
-            types = set(self.g.objects(feature, RDF.type)) - {OWL.NamedIndividual, RH.GeometricFeature}
-            kinds = types & set(FEATURE_TYPES)
-            for t in sorted(types - kinds, key=str):
-                self.err(f"{f}: feature type {self.short(t)} unknown (known: {known})"
-                         f"{self.did_you_mean(t, FEATURE_TYPES)}")
-            if not types:
-                self.err(f"{f}: no feature type (known: {known})")
-            elif len(kinds) > 1:
-                self.err(f"{f}: {len(kinds)} feature types ({self.shorts(kinds)}); a feature has exactly one")
+            kinds = self.kinds(feature, "feature", FEATURE_TYPES, RH.GeometricFeature)
             role = self.one(feature, RH.hasRole)
             if role is not None and role not in self.roles:
                 self.err(f"{f}: rh:hasRole {self.short(role)} is not a known rh:FeatureRole"
