@@ -181,8 +181,10 @@ primitive_action_(Activity, Name, Action) :-
 bound_objects(T, O, [O|Others]) :-
     findall(X, triple(T, rh:usesObject, X), Others).
 
-feature_playing(Objects, Role, F) :-  % from the role: few features play it
-    triple(F, rh:hasRole, Role), triple(O, rh:hasFeature, F), memberchk(O, Objects).
+feature_playing(Objects, Role, F) :-
+    % from the role (few features play it), in the order of Objects: the object acted on first
+    findall(O-F0, ( triple(F0, rh:hasRole, Role), triple(O, rh:hasFeature, F0), memberchk(O, Objects) ), Found),
+    member(O, Objects), member(O-F, Found).
 
 %!  role_path(+X, +Role, -Path) is nondet.
 %   Path of used things from X to a primitive spec that binds Role (entering only what

@@ -22,7 +22,6 @@ from __future__ import annotations
 import hashlib
 import io
 import os
-import re
 import shutil
 import tempfile
 import time
@@ -563,11 +562,9 @@ class KnowledgeBase:
         DESCRIBE a list of triples.
         """
         init = {k: (self.iri(v) if isinstance(v, str) else v) for k, v in bindings.items()}
-        if re.search(r"\bSERVICE\b", query, re.IGNORECASE):
-            # rdflib would fetch from the network; the knowledge base is local
-            raise KnowledgeBaseError("bad SPARQL query: SERVICE (federated queries) is not supported")
+        prepared = _prepare(query)
         try:
-            result = self.graph.query(query, initNs=_PREFIXES, initBindings=init or None)
+            result = self.graph.query(prepared, initBindings=init or None)
             if result.type == "ASK":
                 return [(bool(result.askAnswer),)]
             # rdflib evaluates lazily: errors (a bad regex, ...) surface while reading
@@ -577,11 +574,10 @@ class KnowledgeBase:
 
     def sparql_variables(self, query: str) -> list[str]:
         """The names of a SELECT query's result columns (empty for ASK, CONSTRUCT, DESCRIBE)."""
-        try:
-            result = self.graph.query(query, initNs=_PREFIXES)
-        except Exception as e:
-            raise KnowledgeBaseError(f"bad SPARQL query: {e}") from None
-        return [str(v) for v in (result.vars or [])] if result.type == "SELECT" else []
+        algebra = _prepare(query).algebra
+        if algebra.name != "SelectQuery":
+            return []
+        return [str(v) for v in (algebra.get("PV") or [])]
 
     def export_turtle(self, path: PathLike) -> Path:
         """Write :attr:`graph` as Turtle (for SWI-Prolog's ``rdf_load/2``); return the path."""
@@ -589,6 +585,31 @@ class KnowledgeBase:
         out.parent.mkdir(parents=True, exist_ok=True)
         self.graph.serialize(destination=str(out), format="turtle")
         return out
+
+
+def _prepare(query: str):
+    """Parse and translate a SPARQL query (prefixes of the KB predefined).  A query with a
+    SERVICE pattern is refused: rdflib would fetch from the network, and the knowledge base
+    is local (checked on the algebra, so escapes or the word in a literal do not matter)."""
+    from rdflib.plugins.sparql.algebra import translateQuery
+    from rdflib.plugins.sparql.parser import parseQuery
+    from rdflib.plugins.sparql.parserutils import CompValue
+
+    try:
+        prepared = translateQuery(parseQuery(query), initNs=_PREFIXES)
+    except Exception as e:  # pyparsing / rdflib errors
+        raise KnowledgeBaseError(f"bad SPARQL query: {e}") from None
+
+    def has_service(node) -> bool:
+        if isinstance(node, CompValue):
+            return node.name == "ServiceGraphPattern" or any(has_service(v) for v in node.values())
+        if isinstance(node, (list, tuple)):
+            return any(has_service(v) for v in node)
+        return False
+
+    if has_service(prepared.algebra):
+        raise KnowledgeBaseError("bad SPARQL query: SERVICE (federated queries) is not supported")
+    return prepared
 
 
 def _write_cache(g: Graph, cache_file: Path) -> None:

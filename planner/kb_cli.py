@@ -157,6 +157,9 @@ def _object_layers(kb, shipped: set) -> dict[str, str]:
 def cmd_kb_query(args) -> int:
     from ontology.kb import KnowledgeBaseError
 
+    import math
+    from decimal import Decimal
+
     from rdflib import Literal, URIRef
 
     from ontology.kb import RH
@@ -176,6 +179,10 @@ def cmd_kb_query(args) -> int:
             return kb.name(v)
         if isinstance(v, Literal):
             py = v.toPython()
+            if isinstance(py, Decimal):  # the ontology's numbers are xsd:decimal
+                py = float(py)
+            if isinstance(py, float) and not math.isfinite(py):
+                return str(v)  # JSON has no NaN or infinity
             return py if isinstance(py, (bool, int, float, str)) else str(v)
         return str(v)
 
@@ -211,23 +218,36 @@ def cmd_kb_add(args) -> int:
     except (KnowledgeBaseError, OSError) as exc:  # no Java, a broken layer file, a full disk
         raise CommandError(f"{path}: not added: {exc}") from None
     print(f"added {', '.join(result.objects)} to the user knowledge base ({result.path})")
-    # what the new objects are good for, at once: the tasks the robots can do on them
-    reasoner = Reasoner(result.kb)
-    simulated = [r for r in result.kb.robots() if check_simulated(result.kb, r) is None]
-    for obj in result.objects:
-        for task in result.kb.tasks():
+    try:
+        _print_what_is_feasible(Reasoner(result.kb), result.objects)
+    except KnowledgeBaseError as exc:  # stored all the same; only the summary is missing
+        _note(f"cannot say which tasks are feasible on it: {exc}")
+    return EXIT_OK
+
+
+def _print_what_is_feasible(reasoner, objects: list[str]) -> None:
+    """For each new object, the tasks that bind to it and the robots that can do them."""
+    from sim.chest import buildable_class
+
+    kb = reasoner.kb
+    simulated = [r for r in kb.robots() if check_simulated(kb, r) is None]
+    for obj in objects:
+        runnable = buildable_class(kb, obj)
+        for task in kb.tasks():
             rows = reasoner.matrix(task, obj=obj)
             if all(any(c[-1]["step"] == "no_feature" for a in f.actions for c in a.missing) for f in rows):
                 continue  # the object has nothing this task binds
             able = [f.robot for f in rows if f.feasible]
             if able:
-                runs = [r for r in able if r in simulated]
+                runs = [r for r in able if r in simulated] if runnable else []
                 print(f"  {task} on {obj}: feasible with {', '.join(able)}"
-                      + (f"; try: robohow run {task} --object {obj} --robot {runs[0]}" if runs else ""))
+                      + (f"; try: robohow run {task} --object {obj} --robot {runs[0]}" if runs
+                         else "" if runnable else " (for reasoning: the simulation cannot build it yet)"))
             else:
-                print(f"  {task} on {obj}: not feasible with any robot; robohow feasible {task} "
-                      f"--object {obj} --robot all says why")
-    return EXIT_OK
+                first = next((f for f in rows if f.robot in simulated), rows[0])
+                print(f"  {task} on {obj}: not feasible with any robot; for {first.robot}:")
+                for line in first.explanations():
+                    print(f"    - {line}")
 
 
 def _buildable(kb, objects: list[str]) -> list[str]:
@@ -241,8 +261,8 @@ def _buildable(kb, objects: list[str]) -> list[str]:
             continue
         try:
             ChestModel.from_kb(kb, obj)
-        except UnbuildableObjectError as exc:
-            problems.append(f"the simulation cannot build it: {exc}")
+        except UnbuildableObjectError as exc:  # its message says what the simulation needs
+            problems.append(str(exc))
     return problems
 
 
@@ -395,9 +415,10 @@ def resolve_run(args):
     else:
         f = reasoner.feasibility(task, robot=args.robot, obj=obj)
         program = data = None
-    object_side = [c for a in f.actions for c in a.missing if c[-1]["step"] == "no_feature"]
+    object_side = [c for a in f.actions for c in a.missing if c[-1]["step"] in ("no_feature", "beyond_limit")]
     if not f.feasible and object_side:
-        # no program can be emitted for features the object lacks: the override cannot help
+        # the override is for what the robot lacks; no program binds a feature the object
+        # lacks, and none opens a drawer further than it goes
         print_request_for_help(reasoner, f)
         return EXIT_FAILED, None, {}
     if not f.feasible:

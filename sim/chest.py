@@ -348,7 +348,7 @@ class _ChestReader:
         try:
             m.validate()
         except ValueError as e:
-            self.fail(f"cannot build it: {e}")
+            self.fail(f"the simulation cannot build it: {e}")
         return m
 
     def check_layout(self, m: "ChestModel", links: dict, joints: dict) -> None:

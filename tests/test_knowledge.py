@@ -123,6 +123,52 @@ def test_an_object_without_the_features_is_explained(reasoner):
     assert reasoner.feasibility("open_drawer", robot="panda", obj="printer").feasible
 
 
+EXTRA_ACTION = """
+@prefix rh: <https://robohow.invalid/ontology#> .
+@prefix owl: <http://www.w3.org/2002/07/owl#> .
+# a fourth action of open_drawer that needs a capability only through another capability
+# (no used thing needs it directly) and a role that no primitive binds: both without a path
+rh:Fancy a owl:NamedIndividual, rh:SensingCapability ; rh:requiresCapability rh:Vision .
+rh:open_drawer rh:hasAction rh:open_drawer_look .
+rh:open_drawer_open rh:nextAction rh:open_drawer_look .
+rh:open_drawer_look a owl:NamedIndividual, rh:Action ; rh:programName "look" ; rh:actionIndex 4 ;
+    rh:requiresCapability rh:Fancy ; rh:requiresRole rh:StandPoint .
+rh:fancy_panda a owl:NamedIndividual, rh:Platform ; rh:controlFramework rh:robohow_qp ;
+    rh:hasComponent rh:fancy_arm ; rh:hasCapability rh:Fancy .
+rh:fancy_arm a owl:NamedIndividual, rh:Arm .
+"""
+
+
+@pytest.fixture(scope="module")
+def extra_action(tmp_path_factory) -> Reasoner:
+    d = tmp_path_factory.mktemp("kb_extra_action")
+    (d / "extra.ttl").write_text(EXTRA_ACTION)
+    return Reasoner(KnowledgeBase.load(list(SHIPPED_FILES) + [d / "extra.ttl"], cache_dir=d / "cache"))
+
+
+def test_a_need_without_a_path_is_still_missing(extra_action):
+    """The verdict does not depend on finding a chain: Vision is needed only through Fancy,
+    which the robot claims, and StandPoint by the action itself (no primitive binds it)."""
+    f = extra_action.feasibility("open_drawer", robot="fancy_panda")
+    look = f.actions[-1]
+    assert look.name == "look" and not look.feasible
+    text = [render_chain(c) for c in look.missing]
+    assert "needs Vision -> fancy_panda has no Camera" in text
+    assert any(t.startswith("chest_of_drawers has no feature playing StandPoint") for t in text)
+
+
+def test_reloading_a_knowledge_base_drops_the_tables_of_the_other(reasoner, extra_action):
+    """One Prolog engine per process: answers tabled for one knowledge base must not leak
+    into another (open_drawer has 3 actions in the shipped one, 4 in the other)."""
+    for _ in range(2):
+        assert [a.name for a in reasoner.feasibility("open_drawer", robot="panda").actions] == [
+            "approach", "grasp", "open"]
+        assert reasoner.feasibility("open_drawer", robot="panda").feasible
+        verdict = extra_action.feasibility("open_drawer", robot="panda")
+        assert [a.name for a in verdict.actions] == ["approach", "grasp", "open", "look"]
+        assert not verdict.feasible and [a.name for a in verdict.actions if not a.feasible] == ["look"]
+
+
 def test_platform_requirements_and_framework_limits(test_platforms):
     wobbly = test_platforms.feasibility("open_drawer", robot="wobbly")
     assert not wobbly.feasible
@@ -347,7 +393,7 @@ def test_kb_add_refuses_a_chest_the_simulation_cannot_build(tmp_path, capsys):
     layer = tmp_path / "layer"
     assert main(["kb", "add", str(path), "--kb", str(layer)]) == 2
     err = capsys.readouterr().err
-    assert "the simulation cannot build it" in err and "0.31" in err
+    assert "layout differs from the simulation model" in err and "is 0.31; the simulation needs" in err
     assert not layer.exists()
 
 
@@ -359,7 +405,8 @@ def test_bad_layer_paths_and_outputs_are_bad_input(tmp_path, capsys):
     assert "not a directory" in capsys.readouterr().err and a_file.read_text() == ""
     assert main(["spec", "open_drawer", "--robot", "panda", "--out", str(tmp_path / "no" / "p.json")]) == 2
     assert main(["run", "drawer", "--robot", "all"]) == 2
-    assert main(["spec", "drawer", "--robot", "all"]) == 2  # "drawer" is run's short name only
+    assert main(["spec", "drawer", "--robot", "panda"]) == 2  # "drawer" is run's short name only
+    assert "unknown task 'drawer'" in capsys.readouterr().err
     assert main(["kb", "query", "SELECT ?o WHERE { ?o rh:sceneName ?n FILTER(regex(?n, '(')) }"]) == 2
     assert main(["kb", "query", "SELECT * WHERE { SERVICE <http://127.0.0.1:9/> { ?a ?b ?c } }"]) == 2
     assert "SERVICE" in capsys.readouterr().err
@@ -382,6 +429,14 @@ def test_the_override_runs_what_the_robot_lacks_but_not_what_the_object_lacks(tm
     assert main(["run", "open_drawer", "--object", "dough", "--robot", "panda", "--no-feasibility-check",
                  "--out", str(out)]) == 1
     assert "dough has no feature playing HandlePoint" in capsys.readouterr().err and not out.exists()
+    short = tmp_path / "short.yaml"
+    short.write_text((REPO / "examples" / "bedside_cabinet.yaml").read_text()
+                     .replace("bedside_cabinet", "short_cabinet").replace("travel: 0.25", "travel: 0.05"))
+    kb = ["--kb", str(tmp_path / "layer")]
+    assert main(["kb", "add", str(short), *kb]) == 0
+    assert main(["run", "open_drawer", "--object", "short_cabinet", "--no-feasibility-check",
+                 "--out", str(out), *kb]) == 1
+    assert "beyond the upper limit 0.05" in capsys.readouterr().err and not out.exists()
     press = REPO / "examples" / "programs" / "press_drawer_front.yaml"
     assert main(["run", "drawer", "--robot", "pr2", "--program", str(press), "--no-feasibility-check",
                  "--seed", "1", "--out", str(out), "--quiet"]) == 0
@@ -389,3 +444,17 @@ def test_the_override_runs_what_the_robot_lacks_but_not_what_the_object_lacks(tm
     assert "running anyway" in captured.err and "pr2 has no ToolWrenchSensor" in captured.err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["feasibility"]["feasible"] is False and summary["success"] is True
+
+
+def test_kb_add_of_a_class_the_simulation_does_not_build_is_for_reasoning(tmp_path, capsys):
+    cabinet = tmp_path / "cab.yaml"
+    cabinet.write_text((REPO / "examples" / "bedside_cabinet.yaml").read_text()
+                       .replace("bedside_cabinet", "wall_cabinet").replace("class: ChestOfDrawers", "class: Cabinet"))
+    assert "class: Cabinet" in cabinet.read_text()
+    kb = ["--kb", str(tmp_path / "layer")]
+    assert main(["kb", "add", str(cabinet), *kb]) == 0
+    out = capsys.readouterr().out
+    assert "open_drawer on wall_cabinet: feasible with" in out
+    assert "the simulation cannot build it yet" in out and "try: robohow run" not in out
+    assert main(["run", "open_drawer", "--object", "wall_cabinet", "--out", str(tmp_path / "o"), *kb]) == 2
+    assert "no simulation model for rh:Cabinet" in capsys.readouterr().err
