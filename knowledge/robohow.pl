@@ -9,14 +9,15 @@
       uses(X, Y)                X uses Y (action -> template -> constraint -> behaviour ...)
 
     feasible/4 asks, for every primitive action of a task, which capabilities the robot
-    lacks and which feature roles the object does not provide, and explains each as a
-    chain down to the missing component, behaviour, expression family or feature:
+    lacks, which feature roles the object does not provide and whether the object's joint
+    moves as far as the task drives it, and explains each as a chain down to the missing
+    component, behaviour, expression family, feature or joint limit:
 
       roll (dough on pr2): constraint press_down -> behaviour physical_interaction
           -> needs PhysicalInteractionControl -> needs ForceSensingAtTool
           -> pr2 has no ToolWrenchSensor
 
-    spec_json/4 binds the task's constraint templates to the object's features and writes
+    spec_json/3 binds the task's constraint templates to the object's features and writes
     the task-language program (controller/language.py) as JSON, by the binding rules of
     ontology/VOCABULARY.md ("From a template to a program").
 
@@ -202,26 +203,29 @@ role_path(X, Role, [X|Path]) :- uses(X, Y), triple(Y, rh:requiresRole, Role), ro
 %   lacking/3, or no_feature(Object, Role), or beyond_limit(Joint, Limit, Target).
 action_verdict(T, O, R, Name, Missing) :-
     primitive_action(T, Name, A),
-    findall(Role, unbound_role(T, O, A, Role), Unbound),
-    findall(Len-Chain, missing_chain(T, O, R, A, Unbound, Len, Chain), LCs),
+    bound_objects(T, O, Objects),
+    roles_played(Objects, Played),
+    findall(Role, ( feature_role_of(A, Role), \+ ord_memberchk(Role, Played) ), Unbound),
+    findall(C, lacking_requirement(A, R, C), Lacking),
+    findall(Len-Chain, missing_chain(T, O, R, A, Lacking, Unbound, Len, Chain), LCs),
     shortest_per_end(LCs, Explained),
-    unexplained(O, R, A, Unbound, Explained, Rest),
+    unexplained(O, R, A, Lacking, Unbound, Explained, Rest),
     append(Explained, Rest, Missing).
 
-missing_chain(_T, _O, R, A, _Unbound, Len, Chain) :-
-    capability_chain(A, R, Len, Chain).
-missing_chain(_T, O, _R, A, Unbound, Len, [uses(Path), no_feature(O, Role)]) :-
+missing_chain(_T, _O, R, A, Lacking, _Unbound, Len, Chain) :-
+    member(C, Lacking),
+    capability_chain(A, R, C, Len, Chain).
+missing_chain(_T, O, _R, A, _Lacking, Unbound, Len, [uses(Path), no_feature(O, Role)]) :-
     member(Role, Unbound),
     role_path(A, Role, Path),
     length(Path, Len).
-missing_chain(T, O, _R, A, _Unbound, 3, [uses([A, Tpl, C]), beyond_limit(J, Upper, Target)]) :-
+missing_chain(T, O, _R, A, _Lacking, _Unbound, 3, [uses([A, Tpl, C]), beyond_limit(J, Upper, Target)]) :-
     triple(A, rh:hasTemplate, Tpl),
     opening_beyond_limit(T, O, Tpl, C, J, Upper, Target).
 
-%!  capability_chain(+X, +Robot, -Len, -Chain) is nondet.
-%   A capability X needs (through what it uses) that Robot lacks, explained.
-capability_chain(X, R, Len, [uses(Path), needs(C)|Why]) :-
-    lacking_requirement(X, R, C),
+%!  capability_chain(+X, +Robot, +C, -Len, -Chain) is nondet.
+%   The capability C that X needs (through what it uses) and Robot lacks, explained.
+capability_chain(X, R, C, Len, [uses(Path), needs(C)|Why]) :-
     need(X, C, Path),
     lacking(R, C, Why),
     length(Path, Len).
@@ -229,19 +233,24 @@ capability_chain(X, R, Len, [uses(Path), needs(C)|Why]) :-
 %   the capabilities X needs (directly or not) that the robot does not have
 lacking_requirement(X, R, C) :- requires(X, C), \+ has_capability(R, C).
 
-unbound_role(T, O, A, Role) :-
-    bound_objects(T, O, Objects),
-    triple(A, rh:requiresRole, Role), triple(Role, rdf:type, rh:'FeatureRole'),
-    \+ feature_playing(Objects, Role, _).
+%   the feature roles an action needs bound, and the roles some feature of the objects
+%   plays: both follow from the knowledge base alone
+:- table feature_role_of/2, roles_played/2.
+feature_role_of(A, Role) :-
+    triple(A, rh:requiresRole, Role), triple(Role, rdf:type, rh:'FeatureRole').
 
-%!  unexplained(+O, +R, +A, +Unbound, +Chains, -More) is det.
+roles_played(Objects, Roles) :-
+    findall(Role, ( member(O, Objects), triple(O, rh:hasFeature, F), triple(F, rh:hasRole, Role) ), Rs),
+    sort(Rs, Roles).
+
+%!  unexplained(+O, +R, +A, +Lacking, +Unbound, +Chains, -More) is det.
 %   The verdict must not depend on finding a path: a lacking requirement or an unbound role
 %   that no chain mentions (say, a capability asserted on the robot without its
 %   prerequisites) still makes the action infeasible, explained from the action itself.
-unexplained(O, R, A, Unbound, Chains, More) :-
+unexplained(O, R, A, Lacking, Unbound, Chains, More) :-
     findall(X, ( member(Chain, Chains), sub_term(Step, Chain), mentioned(Step, X) ), Xs0),
     sort(Xs0, Mentioned),
-    findall(C, ( lacking_requirement(A, R, C), \+ ord_memberchk(C, Mentioned) ), Cs0), sort(Cs0, Cs),
+    findall(C, ( member(C, Lacking), \+ ord_memberchk(C, Mentioned) ), Cs0), sort(Cs0, Cs),
     findall([uses([A]), needs(C)|Why],
             ( member(C, Cs), \+ ( member(D, Cs), D \== C, requires(D, C) ), once(lacking(R, C, Why)) ),
             CapChains),
@@ -392,8 +401,9 @@ comment_of(X, C) :-
     ;   C = "" ).
 
 %   the most telling class of a used thing, for the explanation (first match)
-node_kind(X, K) :- kind_of(Class, K), triple(X, rdf:type, Class), !.
-node_kind(_, thing).
+:- table node_kind/2, comment_of/2.
+node_kind(X, K) :-
+    (   kind_of(Class, K0), triple(X, rdf:type, Class) -> K = K0 ; K = thing ).
 
 kind_of(rh:'Action', action).
 kind_of(rh:'Platform', platform).
@@ -634,7 +644,7 @@ program_feasibility_json(RobotN, Names, JSON) :-
     findall(N, ( member(N0, Names), atom_string(N, N0), \+ language_thing(N, _) ), Unknown),
     findall(Len-Chain,
             ( member(N0, Names), atom_string(N, N0), language_thing(N, X),
-              capability_chain(X, R, Len, Chain) ),
+              lacking_requirement(X, R, C), capability_chain(X, R, C, Len, Chain) ),
             LCs),
     shortest_per_end(LCs, Missing),
     findall(C, platform_missing(R, C), Platform),
