@@ -84,6 +84,7 @@ __all__ = [
     "check_object_graph",
     "default_layer_dir",
     "layer_files",
+    "remove_object",
     "yaml_to_turtle",
 ]
 
@@ -958,3 +959,69 @@ def _write_atomically(target: Path, text: str) -> None:
         except OSError:
             pass
         raise
+
+
+def remove_object(name: str, *, layer_dir: Optional[PathLike] = None,
+                  cache_dir: Optional[PathLike] = None) -> Path:
+    """Remove the object ``name`` from the user layer: delete the layer file that describes
+    it, and return its path.
+
+    Refused (:class:`ExtensionError`, nothing deleted) for an object that is not in the
+    layer (a shipped one, or an unknown name), for a file that describes other objects
+    too, and when the rest of the layer needs the file (another layer file uses a class or
+    individual it declares: the remaining files must load and be consistent without it).
+    """
+    layer = Path(layer_dir) if layer_dir is not None else default_layer_dir()
+    iri = RH[name]
+    files = layer_files(layer)
+    owner, others = None, []
+    for path in files:
+        g = Graph()
+        try:
+            g.parse(str(path), format="turtle")
+        except Exception as e:
+            raise ExtensionError([f"{path}: not valid Turtle: {_parse_error(e)}"], source=name) from None
+        if (iri, RDF.type, None) in g and (iri, RH.sceneName, None) in g:
+            owner = (path, g)
+        else:
+            others.append(path)
+    if owner is None:
+        shipped = KnowledgeBase.load(list(SHIPPED_FILES), cache_dir=cache_dir)
+        where = "is shipped with robohow, not in the user layer" if name in shipped.objects() else \
+            "is not an object of the user layer"
+        known = ", ".join(sorted(_layer_objects(files))) or "none"
+        raise ExtensionError([f"{name} {where} ({layer}; its objects: {known})"], source=name)
+    path, g = owner
+    described = sorted(KnowledgeBase.name(s) for s in set(g.subjects(RH.sceneName, None)))
+    if described != [name]:
+        raise ExtensionError([f"{path} describes {', '.join(described)}: remove the file by hand "
+                              "to remove them all"], source=name)
+    if others:  # what stays must stand on its own
+        declared = {s for s in g.subjects() if isinstance(s, URIRef)}
+        for other in others:
+            og = Graph().parse(str(other), format="turtle")
+            used = {o for o in og.objects() if o in declared} | {p for p in og.predicates() if p in declared}
+            if used:
+                raise ExtensionError([f"{other.name} uses {', '.join(sorted(KnowledgeBase.name(u) for u in used))}, "
+                                      f"declared in {path.name}: remove it first"], source=name)
+        try:
+            KnowledgeBase.load([*SHIPPED_FILES, *others], cache_dir=cache_dir)
+        except ReasonerUnavailableError:
+            raise
+        except KnowledgeBaseError as e:
+            raise ExtensionError([f"the rest of the layer needs {path.name}: without it, {e}"],
+                                 source=name) from None
+    path.unlink()
+    return path
+
+
+def _layer_objects(files: Sequence[Path]) -> list[str]:
+    names = []
+    for path in files:
+        g = Graph()
+        try:
+            g.parse(str(path), format="turtle")
+        except Exception:
+            continue
+        names.extend(KnowledgeBase.name(s) for s in set(g.subjects(RH.sceneName, None)))
+    return names

@@ -184,6 +184,11 @@ def build_parser() -> argparse.ArgumentParser:
                            "exits 2 and leaves the layer as it was.")
     kadd.add_argument("file", help="object file: .ttl, .owl or .yaml (see examples/)")
     kadd.set_defaults(func=kb_cli.cmd_kb_add)
+    krm = ksub.add_parser("remove", parents=[kb_opt], help="remove an object from the user layer",
+                          description="Delete the user-layer file of an object added with kb add (refused "
+                          "for shipped objects and when another layer file needs it).")
+    krm.add_argument("name", help="object name (robohow kb objects)")
+    krm.set_defaults(func=kb_cli.cmd_kb_remove)
 
     v = sub.add_parser("validate", help="validate a task program")
     v.add_argument("file")

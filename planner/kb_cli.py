@@ -250,6 +250,23 @@ def _print_what_is_feasible(reasoner, objects: list[str]) -> None:
                     print(f"    - {line}")
 
 
+def cmd_kb_remove(args) -> int:
+    from ontology.extension import ExtensionError, remove_object
+    from ontology.kb import KnowledgeBaseError
+
+    try:
+        path = remove_object(args.name, layer_dir=layer_dir(args))
+    except ExtensionError as exc:
+        _err(f"{args.name}: not removed, the knowledge base is unchanged:")
+        for e in exc.errors:
+            print(f"  - {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except (KnowledgeBaseError, OSError) as exc:
+        raise CommandError(f"{args.name}: not removed: {exc}") from None
+    print(f"removed {args.name} from the user knowledge base ({path})")
+    return EXIT_OK
+
+
 def _buildable(kb, objects: list[str]) -> list[str]:
     """An object of a class the simulation builds must build (else it could be planned but
     not run); other classes are for reasoning only, for now."""

@@ -458,3 +458,29 @@ def test_kb_add_of_a_class_the_simulation_does_not_build_is_for_reasoning(tmp_pa
     assert "the simulation cannot build it yet" in out and "try: robohow run" not in out
     assert main(["run", "open_drawer", "--object", "wall_cabinet", "--out", str(tmp_path / "o"), *kb]) == 2
     assert "no simulation model for rh:Cabinet" in capsys.readouterr().err
+
+
+def test_cli_kb_remove(tmp_path, capsys):
+    """Removing an object deletes its layer file, unless it is shipped, unknown, or another
+    layer file needs what it declares (here the class rh:FilingCabinet)."""
+    layer = tmp_path / "layer"
+    kb = ["--kb", str(layer)]
+    filing = (REPO / "examples" / "filing_drawer.ttl").read_text()
+    second = (filing.replace("rh:filing_", "rh:second_").replace('rh:sceneName "filing"', 'rh:sceneName "second"')
+              .replace("layer/filing_drawer>", "layer/second_drawer>")
+              .replace('rh:FilingCabinet a owl:Class ; rdfs:subClassOf rh:ChestOfDrawers ; rdfs:label "filing cabinet" .', ""))
+    assert "rh:second_drawer a owl:NamedIndividual, rh:FilingCabinet" in second
+    (tmp_path / "second.ttl").write_text(second)
+    assert main(["kb", "add", str(REPO / "examples" / "filing_drawer.ttl"), *kb]) == 0
+    assert main(["kb", "add", str(tmp_path / "second.ttl"), *kb]) == 0
+    capsys.readouterr()
+    before = _snapshot(layer)
+    assert main(["kb", "remove", "chest_of_drawers", *kb]) == 2
+    assert "shipped with robohow" in capsys.readouterr().err
+    assert main(["kb", "remove", "filing_drawer", *kb]) == 2
+    assert "second_drawer.ttl uses FilingCabinet, declared in filing_drawer.ttl" in capsys.readouterr().err
+    assert _snapshot(layer) == before
+    assert main(["kb", "remove", "second_drawer", *kb]) == 0
+    assert main(["kb", "remove", "filing_drawer", *kb]) == 0
+    assert _snapshot(layer) == {}
+    assert main(["feasible", "open_drawer", "--object", "filing_drawer", "--robot", "panda", *kb]) == 2
