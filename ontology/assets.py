@@ -1,0 +1,228 @@
+"""Assets the knowledge base references: the printer's recognition model.
+
+The KB names an object's 3D model (``rh:modelAsset``) and the image of its front face
+(``rh:frontTextureAsset``) by paths relative to :data:`ASSET_DIR` (``ontology/assets``),
+"stored where the robot can retrieve them" (seed, ch. 3).  For the printer both are
+generated here from the KB's own numbers, so that the picture agrees with the model:
+
+``printer/front_texture.png``
+    The front face as the camera sees it, ``rh:textureWidthPx`` × ``rh:textureHeightPx``
+    pixels for the printer's ``rh:width`` × ``rh:height``: brand and model lines, a
+    control panel (display, keys), the power button drawn where the KB puts it
+    (``printer_power_button_joint``), the paper tray's outline and handle slot where the
+    tray is, the cover's seam, a barcode and a few blocks and blobs that give a feature
+    detector (SIFT, ORB) something to hold on to.  Image u runs along the printer's +y
+    (the viewer's right when facing the front), v down along -z.
+``printer/printer.obj`` (+ ``printer.mtl``, ``printer_atlas.png``)
+    The printer's outer box (``rh:depth`` × ``rh:width`` × ``rh:height``, origin at the
+    centre of the bottom face, x out of the front) as an OBJ with explicit texture
+    coordinates: the +x face shows the front texture, the other faces a grey strip of the
+    atlas.  Written by hand rather than with trimesh: six quads with chosen UVs are
+    clearer as text, and PyBullet's box shapes crop and scale a texture on every face.
+
+Regenerate with ``python -m ontology.assets`` (deterministic for one Pillow version).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+from PIL import Image, ImageDraw, ImageFont
+
+__all__ = ["ASSET_DIR", "PrinterFront", "printer_front_from_kb", "make_printer_assets", "asset_path"]
+
+ASSET_DIR = Path(__file__).resolve().parent / "assets"
+_ATLAS = 1024  # px, square texture of the OBJ: the front on top, a grey strip below
+
+
+@dataclass(frozen=True)
+class PrinterFront:
+    """What the front texture shows, in the printer's body frame [m]."""
+
+    width: float            # along y
+    depth: float            # along x
+    height: float           # along z, cover included
+    width_px: int
+    height_px: int
+    button_y: float         # power button centre
+    button_z: float
+    button_radius: float
+    tray_z: float           # tray front centre height
+    tray_width: float
+    tray_height: float
+    handle_length: float
+    cover_z: float          # the seam between body and cover
+
+    def pixel(self, y: float, z: float) -> tuple[float, float]:
+        """Image coordinates (u right, v down) [px] of the front-face point (y, z) [m]."""
+        return ((y + self.width / 2) / self.width * self.width_px,
+                (self.height - z) / self.height * self.height_px)
+
+    def px(self, metres: float) -> float:
+        return metres / self.width * self.width_px
+
+
+def printer_front_from_kb(graph, obj: str = "printer") -> PrinterFront:
+    """The printer's front from an rdflib graph of the KB (the asserted files suffice)."""
+    from .kb import RH
+
+    def num(node, prop) -> float:
+        v = graph.value(RH[node], RH[prop])
+        if v is None:
+            raise ValueError(f"rh:{node} has no rh:{prop}")
+        return float(v.toPython())
+
+    return PrinterFront(
+        width=num(obj, "width"), depth=num(obj, "depth"), height=num(obj, "height"),
+        width_px=int(num(obj, "textureWidthPx")), height_px=int(num(obj, "textureHeightPx")),
+        button_y=num(f"{obj}_power_button_joint", "y"), button_z=num(f"{obj}_power_button_joint", "z"),
+        button_radius=num(f"{obj}_power_button", "radius"),
+        tray_z=num(f"{obj}_lower_tray_joint", "z"), tray_width=num(f"{obj}_lower_tray", "width"),
+        tray_height=num(f"{obj}_lower_tray", "height"), handle_length=num(f"{obj}_tray_handle", "length"),
+        cover_z=num(f"{obj}_body", "height"))
+
+
+def _font(size: int) -> ImageFont.ImageFont:
+    return ImageFont.load_default(size=size)
+
+
+def front_texture(front: PrinterFront, *, seed: int = 7) -> Image.Image:
+    """The front face image (see the module docstring)."""
+    W, H = front.width_px, front.height_px
+    img = Image.new("RGB", (W, H), (214, 216, 220))
+    d = ImageDraw.Draw(img)
+    rng = np.random.default_rng(seed)
+
+    # cover (top strip) and its seam
+    _, v_seam = front.pixel(0.0, front.cover_z)
+    d.rectangle([0, 0, W, v_seam], fill=(188, 190, 196))
+    d.line([0, v_seam, W, v_seam], fill=(90, 92, 98), width=3)
+
+    # brand and model lines (upper middle)
+    d.text((W * 0.30, H * 0.16), "ROBOHOW", font=_font(72), fill=(24, 52, 120))
+    d.text((W * 0.31, H * 0.27), "LaserPrint 45 dn", font=_font(34), fill=(40, 40, 46))
+
+    # control panel right of the brand: display and four keys
+    d.rounded_rectangle([W * 0.70, H * 0.13, W * 0.96, H * 0.40], radius=12, fill=(60, 62, 70))
+    d.rectangle([W * 0.72, H * 0.16, W * 0.94, H * 0.25], fill=(150, 200, 140))
+    d.text((W * 0.75, H * 0.175), "READY", font=_font(36), fill=(20, 40, 20))
+    for i, (colour, label) in enumerate([((40, 170, 60), "START"), ((200, 40, 40), "STOP"),
+                                         ((230, 190, 40), "MENU"), ((60, 110, 220), "OK")]):
+        cx, cy = W * (0.74 + 0.06 * i), H * 0.33
+        d.ellipse([cx - 14, cy - 14, cx + 14, cy + 14], fill=colour, outline=(20, 20, 20), width=2)
+        d.text((cx - 20, cy + 18), label, font=_font(14), fill=(230, 230, 230))
+
+    # the power button where the KB puts it, with its symbol
+    cx, cy = front.pixel(front.button_y, front.button_z)
+    r = front.px(front.button_radius)
+    d.ellipse([cx - r - 6, cy - r - 6, cx + r + 6, cy + r + 6], fill=(70, 72, 80))
+    d.ellipse([cx - r, cy - r, cx + r, cy + r], fill=(30, 30, 34), outline=(120, 220, 120), width=3)
+    d.arc([cx - r * 0.55, cy - r * 0.55, cx + r * 0.55, cy + r * 0.55], start=-60, end=240,
+          fill=(120, 220, 120), width=4)
+    d.line([cx, cy - r * 0.7, cx, cy - r * 0.1], fill=(120, 220, 120), width=4)
+    d.text((cx - r, cy + r + 8), "POWER", font=_font(18), fill=(40, 40, 46))
+
+    # paper tray outline and the slot of its handle
+    u0, v0 = front.pixel(-front.tray_width / 2, front.tray_z + front.tray_height / 2)
+    u1, v1 = front.pixel(front.tray_width / 2, front.tray_z - front.tray_height / 2)
+    d.rectangle([u0, v0, u1, v1], fill=(200, 202, 208), outline=(70, 72, 78), width=3)
+    hu0, hv = front.pixel(-front.handle_length / 2, front.tray_z)
+    hu1, _ = front.pixel(front.handle_length / 2, front.tray_z)
+    d.rounded_rectangle([hu0, hv - 10, hu1, hv + 10], radius=8, fill=(45, 45, 50))
+    d.text((u0 + 12, v0 + 8), "A4 / Letter  500", font=_font(20), fill=(50, 50, 56))
+
+    # output slot, barcode and checker blocks between the panel and the tray
+    d.rectangle([W * 0.25, H * 0.45, W * 0.75, H * 0.50], fill=(40, 40, 44))
+    x = W * 0.06
+    for bar in rng.integers(1, 5, size=48):
+        d.rectangle([x, H * 0.56, x + bar * 2, H * 0.66], fill=(15, 15, 15))
+        x += bar * 2 + int(rng.integers(2, 6))
+    for i in range(6):
+        for j in range(3):
+            if (i + j) % 2 == 0:
+                u, v = W * 0.62 + i * 22, H * 0.55 + j * 22
+                d.rectangle([u, v, u + 21, v + 21], fill=(25, 25, 25))
+    # coloured blobs: texture for the feature detector, on the cover strip and on the tray
+    # front below its handle, away from the labelled parts
+    bands = [(18.0, v_seam - 18.0), (hv + 32.0, v1 - 20.0)]
+    for k in range(16):
+        top, bottom = bands[k % 2]
+        u, v = rng.uniform(0.08, 0.92) * W, rng.uniform(top, bottom)
+        rr = rng.uniform(6, 14)
+        colour = tuple(int(c) for c in rng.integers(40, 230, size=3))
+        d.ellipse([u - rr, v - rr, u + rr, v + rr], fill=colour)
+    return img
+
+
+def _obj_text(front: PrinterFront, *, mtl: str) -> str:
+    """The outer box with the front (+x face) mapped to the top of the atlas."""
+    dx, wy, hz = front.depth / 2, front.width / 2, front.height
+    v = [(-dx, -wy, 0), (dx, -wy, 0), (dx, wy, 0), (-dx, wy, 0),
+         (-dx, -wy, hz), (dx, -wy, hz), (dx, wy, hz), (-dx, wy, hz)]
+    front_v = 1.0 - front.height_px / _ATLAS  # OBJ v = 0 is the image bottom
+    uv = [(0.0, front_v), (1.0, front_v), (1.0, 1.0), (0.0, 1.0),   # the front texture
+          (0.0, 0.0), (1.0, 0.0), (1.0, 0.05), (0.0, 0.05)]          # the grey strip
+    lines = ["# robohow printer recognition model (generated by ontology/assets.py)",
+             f"mtllib {mtl}", "o printer"]
+    lines += [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in v]
+    lines += [f"vt {a:.6f} {b:.6f}" for a, b in uv]
+    lines += ["vn 1 0 0", "vn -1 0 0", "vn 0 1 0", "vn 0 -1 0", "vn 0 0 1", "vn 0 0 -1", "usemtl front"]
+    # front (+x), seen from outside: -y bottom (u=0, v low) ... counter-clockwise
+    lines.append("f 2/1/1 3/2/1 7/3/1 6/4/1")
+    grey = [("4/5/2 1/6/2 5/7/2 8/8/2"),   # back (-x)
+            ("3/5/3 4/6/3 8/7/3 7/8/3"),   # +y side
+            ("1/5/4 2/6/4 6/7/4 5/8/4"),   # -y side
+            ("5/5/5 6/6/5 7/7/5 8/8/5"),   # top
+            ("1/5/6 4/6/6 3/7/6 2/8/6")]   # bottom
+    lines += [f"f {f}" for f in grey]
+    return "\n".join(lines) + "\n"
+
+
+def make_printer_assets(out_dir: Path, front: PrinterFront) -> list[Path]:
+    """Write the printer's assets into ``out_dir/printer``; returns the files written."""
+    folder = Path(out_dir) / "printer"
+    folder.mkdir(parents=True, exist_ok=True)
+    texture = front_texture(front)
+    atlas = Image.new("RGB", (_ATLAS, _ATLAS), (150, 152, 158))
+    atlas.paste(texture.resize((_ATLAS, front.height_px)), (0, 0))
+    files = {"front_texture.png": texture, "printer_atlas.png": atlas}
+    written = []
+    for name, image in files.items():
+        path = folder / name
+        image.save(path, format="PNG", optimize=False)
+        written.append(path)
+    (folder / "printer.mtl").write_text("# robohow printer (generated by ontology/assets.py)\n"
+                                        "newmtl front\nKa 1 1 1\nKd 1 1 1\nmap_Kd printer_atlas.png\n")
+    (folder / "printer.obj").write_text(_obj_text(front, mtl="printer.mtl"))
+    return written + [folder / "printer.mtl", folder / "printer.obj"]
+
+
+def asset_path(relative: str, *, root: Optional[Path] = None) -> Path:
+    """The file of a KB asset path (``rh:modelAsset``, ``rh:frontTextureAsset``)."""
+    path = (root or ASSET_DIR) / relative
+    if not path.is_file():
+        raise FileNotFoundError(f"knowledge-base asset {relative!r} is not in {root or ASSET_DIR} "
+                                "(python -m ontology.assets regenerates the shipped ones)")
+    return path
+
+
+def main(argv: Optional[list[str]] = None) -> int:
+    import rdflib
+
+    from .kb import ONTOLOGY_DIR
+
+    ap = argparse.ArgumentParser(description="Regenerate the assets the knowledge base references.")
+    ap.add_argument("--out", default=str(ASSET_DIR), help=f"asset directory (default {ASSET_DIR})")
+    args = ap.parse_args(argv)
+    g = rdflib.Graph().parse(os.fspath(ONTOLOGY_DIR / "objects.ttl"), format="turtle")
+    for path in make_printer_assets(Path(args.out), printer_front_from_kb(g)):
+        print(path)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
