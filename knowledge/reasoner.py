@@ -304,8 +304,10 @@ class Reasoner:
         task, obj = self._task_object(task, obj)
         return self._json(f"robohow:actions_json({_atom(task)}, {_atom(obj)}, J)")
 
-    def spec(self, task: str, *, robot: str, obj: Optional[str] = None, check: bool = True) -> dict:
-        """The program of ``task`` bound to ``obj`` for ``robot``.
+    def spec(self, task: str, *, robot: str, obj: Optional[str] = None, check: bool = True,
+             action: Optional[str] = None) -> dict:
+        """The program of ``task`` bound to ``obj`` for ``robot``; with ``action`` (one of
+        :meth:`actions`' names), the program of that action alone (one state).
 
         Raises :class:`InfeasibleTaskError` when the robot cannot do the task (unless
         ``check`` is false).  The robot's frames are the generic ``robot/...`` aliases
@@ -318,7 +320,10 @@ class Reasoner:
         else:
             self._check(robot, self._robots, "robot")
         task, obj = self._task_object(task, obj)
-        return self._json(f"robohow:spec_json({_atom(task)}, {_atom(obj)}, J)")
+        if action is not None:
+            names = [a["name"] for a in self.actions(task, obj=obj or None)["actions"]]
+            self._check(action, set(names), f"action of {task}")
+        return self._json(f"robohow:spec_json({_atom(task)}, {_atom(obj)}, {_atom(action or '')}, J)")
 
     def program_feasibility(self, program, *, robot: str) -> Feasibility:
         """What a hand-written program (a :class:`controller.language.Program`) needs of

@@ -35,6 +35,7 @@
             matrix_json/3,             % +Task, +Object, -JSONString (every robot)
             actions_json/3,            % +Task, +Object, -JSONString
             spec_json/3,               % +Task, +Object, -JSONString
+            spec_json/4,               % +Task, +Object, +Action ('' for all), -JSONString
             program_feasibility_json/3 % +Robot, +LanguageNames, -JSONString
           ]).
 :- use_module(library(semweb/rdf11)).
@@ -551,8 +552,11 @@ outcome_local(proceed, Next, Next).
 outcome_local(fail, _, failure).
 outcome_local(finish, _, success).
 
-%!  spec_program(+Task, +Object, -ProgramJSON) is det.
-spec_program(T, O, json([robohow=1, name=TN, description=Desc,
+%!  spec_program(+Task, +Object, +Only, -ProgramJSON) is det.
+%   Only is '' for the whole task, or the name of one of its primitive actions: the
+%   program of that action alone (one state, which ends in success when the action's
+%   template says proceed).
+spec_program(T, O, Only, json([robohow=1, name=Name, description=Desc,
                          primitives=json(Prims), expressions=json(Exprs),
                          constraints=json(Cons), monitors=json(Mons),
                          tasks=json(Tasks), states=json(States),
@@ -561,9 +565,13 @@ spec_program(T, O, json([robohow=1, name=TN, description=Desc,
     ( lit(T, rh:description, Desc) -> true ; Desc = "" ),
     rdf(O, rh:sceneName, Scene0^^_), atom_string(Scene, Scene0),
     bound_objects(T, O, Objects),
-    findall(N-A, primitive_action(T, N, A), Steps),
+    (   Only == ''
+    ->  findall(N-A, primitive_action(T, N, A), Steps), Name = TN,
+        ( triple(T, rh:repeatUntil, Repeat) -> true ; Repeat = none )
+    ;   primitive_action(T, Only, A1), Steps = [Only-A1], Repeat = none,
+        atomic_list_concat([TN, '_', Only], Name)
+    ),
     length(Steps, NSteps),
-    ( triple(T, rh:repeatUntil, Repeat) -> true ; Repeat = none ),
     findall(step(I, N, A), nth1(I, Steps, N-A), Indexed),
     foldl(step_entries(Scene, NSteps, Repeat), Indexed,
           acc([], [], [], [], []), acc(ExprNodes, ConsL, MonsL, TasksL, StatesL)),
@@ -622,9 +630,15 @@ step_entries(Scene, NSteps, Repeat, step(I, TaskName, A),
     lit(A, rh:timeout, Timeout),
     StateJ = json([task=TaskName, timeout=Timeout, transitions=json(Transitions)]).
 
-spec_json(TaskN, ObjN, JSON) :-
+spec_json(TaskN, ObjN, JSON) :- spec_json(TaskN, ObjN, '', JSON).
+
+spec_json(TaskN, ObjN, Only, JSON) :-
     args_iris(TaskN, ObjN, T, O),
-    (   spec_program(T, O, P) -> true
+    (   Only \== '', \+ primitive_action(T, Only, _)
+    ->  throw(error(robohow_unknown_action(TaskN, Only), _))
+    ;   true
+    ),
+    (   spec_program(T, O, Only, P) -> true
     ;   throw(error(robohow_cannot_bind(TaskN, ObjN),
                     context(spec_json/3, 'a template role has no feature of the object, or a template is incomplete')))
     ),

@@ -166,6 +166,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "bound to the object, for a robot that can do it (else exit 1 with what is missing).")
     sp.add_argument("--robot", required=True, help="robot")
     sp.add_argument("--out", help="write the program to this file instead of standard output")
+    sp.add_argument("--action", help="only this action of the task (robohow actions TASK lists them): a one-state program")
     sp.set_defaults(func=kb_cli.cmd_spec)
 
     k = sub.add_parser("kb", help="inspect and extend the knowledge base")

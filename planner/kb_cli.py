@@ -6,6 +6,7 @@ Every command reads the shipped ontology plus the user layer (``--kb DIR``, else
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -359,13 +360,24 @@ def cmd_feasible(args) -> int:
 def cmd_spec(args) -> int:
     from controller.language import ProgramError, program_from_data
 
+    from ontology.kb import UnknownNameError
+
     reasoner = open_reasoner(args)
     _names(reasoner, args)
     f = reasoner.feasibility(args.task, robot=args.robot, obj=args.object)
+    if args.action is not None:  # only that action has to be feasible
+        known = [a.name for a in f.actions]
+        if args.action not in known:
+            raise CommandError(f"unknown action {args.action!r} of {args.task} (known: {', '.join(known)})")
+        f = dataclasses.replace(f, actions=[a for a in f.actions if a.name == args.action],
+                                feasible=not f.platform and all(a.feasible for a in f.actions if a.name == args.action))
     if not f.feasible:
         print_request_for_help(reasoner, f)
         return EXIT_FAILED
-    data = reasoner.spec(args.task, robot=args.robot, obj=args.object, check=False)
+    try:
+        data = reasoner.spec(args.task, robot=args.robot, obj=args.object, check=False, action=args.action)
+    except UnknownNameError as exc:
+        raise CommandError(str(exc)) from None
     try:  # the emitted program must be a valid one: a failure here is a KB or rules bug
         program_from_data(data)
     except ProgramError as exc:

@@ -484,3 +484,25 @@ def test_cli_kb_remove(tmp_path, capsys):
     assert main(["kb", "remove", "filing_drawer", *kb]) == 0
     assert _snapshot(layer) == {}
     assert main(["feasible", "open_drawer", "--object", "filing_drawer", "--robot", "panda", *kb]) == 2
+
+
+def test_spec_of_one_action(reasoner, capsys, tmp_path):
+    grasp = program_from_data(reasoner.spec("open_drawer", robot="panda", action="grasp"))
+    assert grasp.name == "open_drawer_grasp" and list(grasp.states) == ["S.1"]
+    assert grasp.states["S.1"].task == "grasp"
+    assert grasp.states["S.1"].transitions == {"missed": "failure", "grasped": "success"}
+    whole = reasoner.spec("open_drawer", robot="panda")
+    # exactly the grasp task of the whole program, with the same constraint specs
+    assert set(grasp.constraints) == set(whole["tasks"]["grasp"]["primary"] + whole["tasks"]["grasp"]["safety"]
+                                         + whole["tasks"]["grasp"].get("auxiliary", []))
+    one = reasoner.spec("open_drawer", robot="panda", action="grasp")
+    assert one["constraints"] == {k: whole["constraints"][k] for k in one["constraints"]}
+    assert one["tasks"]["grasp"] == whole["tasks"]["grasp"]
+    with pytest.raises(UnknownNameError, match="unknown action of open_drawer 'fly'"):
+        reasoner.spec("open_drawer", robot="panda", action="fly")
+    # the panda cannot do the printer task, but it can open the tray once it stands there
+    assert main(["spec", "operate_printer", "--robot", "panda", "--action", "open_lower_tray_grasp",
+                 "--out", str(tmp_path / "tray.json")]) == 0
+    assert main(["spec", "operate_printer", "--robot", "panda", "--action", "navigate"]) == 1
+    assert "panda has no NavigationController" in capsys.readouterr().err
+    assert main(["spec", "open_drawer", "--robot", "panda", "--action", "fly"]) == 2
