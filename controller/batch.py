@@ -30,7 +30,8 @@ One step therefore is
    coordinates in the frame's columns, a homogeneous 1 for the world points);
 3. per expression *family* one vectorised kernel over all its expressions, on
    ``X.take(rows)``: the values and the gradients, with the scalar code's fallbacks;
-4. Gamma by one ``np.bincount`` of all the gradients, the levers ``put`` into B, two products.
+4. Gamma by one ``np.bincount`` of all the gradients, the levers ``put`` into B, two products
+   (from ``SPARSE_FROM`` expressions on, Gamma's non-zero entries times the rows of B @ T).
 
 No per-vector (3, n) Jacobian is ever formed.  The results equal the scalar ones up to
 rounding (~1e-16 relative to the terms), except within rounding of a threshold (where the
@@ -61,6 +62,8 @@ from .frames import ZERO_TWIST, FrameState
 from .geometry import DISTANCE_EPS, PARALLEL_EPS, SIN_EPS, check_primitive_kinds
 
 __all__ = ["BatchEvaluator", "FAMILIES", "TYPES", "specs_from_program"]
+
+SPARSE_FROM = 64  # expressions from which Gamma's non-zero entries are used alone (see BatchEvaluator)
 
 _P1 = np.array((1, 2, 0))
 _P2 = np.array((2, 0, 1))
@@ -362,6 +365,20 @@ class BatchEvaluator:
         self._gamma_size, self._gamma_shape = dummy + 1, (K, 3 * N)
         self._order = np.argsort(np.array(order, dtype=np.intp))
         self.K = K
+        # Many expressions: Gamma (K, 3N) is mostly zeros (<= 12 entries a row) and the dense
+        # Gamma @ B costs O(K N F), quadratic in the task size.  Then the step keeps Gamma's
+        # non-zero entries only (the same bincount sums, over the distinct (expression, row)
+        # pairs: a vector read twice still cancels exactly), forms BT = B @ T (3N, n + 1) and
+        # sums each expression's entries times their rows of BT (pairs sorted by expression,
+        # one reduceat): linear in K, equal to the dense products up to rounding.  Tasks of
+        # usual size (tens of expressions) keep the dense products: a few µs there, and their
+        # rounding unchanged.
+        self._sparse = K >= SPARSE_FROM
+        self._sp_keep = np.flatnonzero(self._flat < dummy)  # the zero vector's entries are dropped
+        pairs, self._sp_pair = np.unique(self._flat[self._sp_keep], return_inverse=True)  # sorted: r, then row
+        expr_of, self._sp_rows = np.divmod(pairs, max(3 * N, 1))
+        self._sp_starts = np.searchsorted(expr_of, np.arange(K))  # every expression has entries
+        self._sp_npairs = len(pairs)
 
         # 4. per-step buffers: H = [R_f^T; o_f] blocks, T = [J_f | twist_ff_f] blocks, and the
         #    per-frame views written at each step
@@ -411,10 +428,16 @@ class BatchEvaluator:
             y, gs = kernel(X.take(idx, 0))
             ys.append(y)
             grads += gs
-        gamma = np.bincount(self._flat, np.concatenate(grads).ravel(), minlength=self._gamma_size)
+        g = np.concatenate(grads).ravel()
         B = self._B
         B.put(self._skew_pos, X.ravel().take(self._skew_src) * self._skew_sign)  # -[l_i]x blocks
-        JR = gamma[:-1].reshape(self._gamma_shape).dot(B).dot(self._T)  # (K, n + 1): [jacobian | rate]
+        if self._sparse:  # (see __init__)
+            gamma = np.bincount(self._sp_pair, g.take(self._sp_keep), minlength=self._sp_npairs)
+            terms = B.dot(self._T).take(self._sp_rows, 0) * gamma[:, None]
+            JR = np.add.reduceat(terms, self._sp_starts, 0)  # (K, n + 1): [jacobian | rate]
+        else:
+            gamma = np.bincount(self._flat, g, minlength=self._gamma_size)
+            JR = gamma[:-1].reshape(self._gamma_shape).dot(B).dot(self._T)  # (K, n + 1): [jacobian | rate]
         values = (ys[0] if len(ys) == 1 else np.concatenate(ys)).take(self._order)
         return values, JR[:, :n], JR[:, n]
 

@@ -85,7 +85,9 @@ class _SetpointMixin:
             self._profile = TrapezoidalProfile(y0, self.target, vmax, amax)
         self._yd = y0 if self._profile is not None else self.target
 
-    def _sample(self, t: float) -> tuple[float, float]:
+    def sample(self, t: float) -> tuple[float, float]:
+        """The set-point and its rate at ``t`` [s] since the task started (the profile's,
+        or the constant target); remembered for :meth:`setpoint`."""
         if self._profile is None:
             return self.target, 0.0
         self._yd, vd = self._profile.sample(t)
@@ -101,7 +103,7 @@ class Positioning(_SetpointMixin, Behaviour):
         self.pole = pole
 
     def bounds(self, m):
-        yd, vd = self._sample(m.t)
+        yd, vd = self.sample(m.t)
         ref = vd + self.pole * (yd - m.y) - m.rate_ff
         return ref, ref
 
@@ -160,7 +162,7 @@ class CompliantPositioning(_SetpointMixin, Behaviour):
         self.pole = pole
 
     def bounds(self, m):
-        yd, vd = self._sample(m.t)
+        yd, vd = self.sample(m.t)
         force = 0.0 if math.isnan(m.force) else m.force
         rest = yd - force / self.stiffness  # yields to the environment: δy = −λ/k
         ref = vd + self.pole * (rest - m.y) - m.rate_ff

@@ -84,14 +84,30 @@ class _JointBlock:
     weight: float
     A: np.ndarray
 
+    def __post_init__(self):
+        self.sel = _as_slice(self.idx)  # all the joints (the common case): a view, not a copy
+        # bh.position_limit_bounds with its constant parts hoisted (same operations)
+        self._lower_in, self._upper_in = self.lower + bh.MARGIN, self.upper - bh.MARGIN
+
     def bounds(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        y = q[self.idx]
+        y = q[self.sel]
         if self.kind == "positioning":
             ref = self.pole * (self.lower - y)
             return ref, ref
         if self.kind == "position_limit":
-            return bh.position_limit_bounds(y, self.lower, self.upper, self.pole)
+            lo_goal = np.where(y < self.lower, self._lower_in, self.lower)
+            hi_goal = np.where(y > self.upper, self._upper_in, self.upper)
+            return self.pole * (lo_goal - y), self.pole * (hi_goal - y)
         return self.lower, self.upper
+
+
+def _as_slice(idx: np.ndarray):
+    """``idx`` as a slice when it is a contiguous ascending range (indexing with it is then
+    a view instead of a gather), else ``idx`` itself."""
+    idx = np.asarray(idx)
+    if idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
+        return slice(int(idx[0]), int(idx[0]) + idx.size)
+    return idx
 
 
 def _entity_vectors(entity) -> tuple[list, list]:
@@ -171,6 +187,10 @@ class TaskController:
         self._batch_out: tuple | None = None
         self._expr_batches: dict[str, BatchEvaluator] = {}
         self._level_buffers: dict = {}
+        self._fast_rows = None  # the vectorised positioning rows of the active task
+        self._qp_levels = None  # (safety Level, [primary, auxiliary]) over _level_buffers
+        self._slack_names: tuple = ()
+        self._slow_rows = False  # whether a level has rows off the vectorised path
         self._box_limit = None
 
     # --- checks ----------------------------------------------------------------------------
@@ -215,6 +235,7 @@ class TaskController:
             self.task_name, self._rows, self._blocks, self._monitors = None, [], [], []
             self._expr_batch = None
             self._box_limit, self._level_buffers = None, {}
+            self._fast_rows = self._qp_levels = None
             self.new_step()
         if errors:
             raise lang.ProgramError(errors)
@@ -241,8 +262,9 @@ class TaskController:
             else:
                 pos, rot, v, w = self.objects(name)
                 twist = np.concatenate((v, w))
+                # (np.count_nonzero: a fraction of ndarray.any's cost on hot paths)
                 frame = FrameState(np.asarray(pos, float), np.asarray(rot, float), self._zero_J,
-                                   twist if twist.any() else ZERO_TWIST, static=True)
+                                   twist if np.count_nonzero(twist) else ZERO_TWIST, static=True)
             self._frames[name] = frame
         return frame
 
@@ -466,31 +488,21 @@ class TaskController:
         """Row storage of each level for the active task, allocated once per task."""
         n = self.n
         self._level_buffers = {}
+        fast = []  # (level, row in the level, row), in level order
         for level in ("safety", "primary", "auxiliary"):
             rows = [r for r in self._rows if r.level == level]
             blocks = [b for b in self._blocks if b.level == level]
             m = len(rows) + sum(b.idx.size for b in blocks)
             A, lo, hi, w = np.zeros((m, n)), np.zeros(m), np.zeros(m), np.zeros(m)
-            # plain positioning rows (constant target, no force) on batch-evaluated
-            # expressions are computed as arrays; the others row by row
-            fast, row_slots = [], []
+            # positioning rows (no force) on batch-evaluated expressions are computed as
+            # arrays, those of all levels together (see _fast_rows); the others row by row
+            row_slots = []
             for i, r in enumerate(rows):
                 if (self._expr_batch is not None and r.expression in self._expr_batch.index
-                        and type(r.behaviour) is bh.Positioning and r.behaviour.trajectory is None):
-                    fast.append((i, r))
+                        and type(r.behaviour) is bh.Positioning):
+                    fast.append((level, i, r))
                 else:
                     row_slots.append((i, r))
-            fast_rows = None
-            if fast:
-                far = 1e300  # "no cone tip"
-                fast_rows = (np.array([i for i, _ in fast]),
-                             np.array([self._expr_batch.index[r.expression] for _, r in fast]),
-                             np.array([r.behaviour.target for _, r in fast]),
-                             np.array([r.behaviour.pole for _, r in fast]),
-                             np.array([r.weight for _, r in fast]),
-                             np.array([(list(r.singular_values) + [far, far])[:2] for _, r in fast]),
-                             np.array([r.cone_radius for _, r in fast]),
-                             [r for _, r in fast])
             block_slots, i = [], len(rows)
             for b in blocks:
                 sl = slice(i, i + b.idx.size)
@@ -498,7 +510,37 @@ class TaskController:
                 w[sl] = b.weight
                 block_slots.append((sl, b))
                 i += b.idx.size
-            self._level_buffers[level] = (A, lo, hi, w, row_slots, block_slots, fast_rows)
+            self._level_buffers[level] = (A, lo, hi, w, row_slots, block_slots)
+        self._fast_rows = None
+        if fast:
+            far = 1e300  # "no cone tip"
+            tips = np.array([(list(r.singular_values) + [far, far])[:2] for _, _, r in fast])
+            # where each level's rows go: (A, lo, hi, w, rows in the level, their range here)
+            scatter, start = [], 0
+            for level in ("safety", "primary", "auxiliary"):
+                mine = [i for lv, i, _ in fast if lv == level]
+                if mine:
+                    scatter.append(self._level_buffers[level][:4] + (_as_slice(mine), slice(start, start + len(mine))))
+                    start += len(mine)
+            # set-point and its rate: constant (target, 0) unless a trajectory moves them
+            # (those rows' profiles are sampled at each step into yd, vd)
+            self._fast_rows = (_as_slice([self._expr_batch.index[r.expression] for _, _, r in fast]),
+                               np.array([r.behaviour.target for _, _, r in fast]),
+                               np.zeros(len(fast)),
+                               [(j, r.behaviour) for j, (_, _, r) in enumerate(fast)
+                                if r.behaviour.trajectory is not None],
+                               np.array([r.behaviour.pole for _, _, r in fast]),
+                               np.array([r.weight for _, _, r in fast]),
+                               tips[:, 0].copy(), tips[:, 1].copy(),
+                               np.array([r.cone_radius for _, _, r in fast]),
+                               [r.name for _, _, r in fast],
+                               scatter)
+        # the QP's levels view these buffers (filled in place at each step)
+        levels = {name: Level(*self._level_buffers[name][:4]) for name in self._level_buffers}
+        self._qp_levels = (levels["safety"], [levels["primary"], levels["auxiliary"]])
+        # the QP skips empty levels: the names of the slacks it returns
+        self._slack_names = tuple(name for name in ("primary", "auxiliary") if levels[name].size)
+        self._slow_rows = any(slots[4] for slots in self._level_buffers.values())
 
     def _batch_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(values, Jacobians, rates) of the active task's geometric expressions, all at once
@@ -577,6 +619,9 @@ class TaskController:
         if monitor.expression is None:
             return float(external.get(monitor.variable, math.nan))
         if monitor.variable == "POS":
+            batch = self._expr_batch
+            if batch is not None and monitor.expression in batch.index:  # the value alone (as expression_value)
+                return float(self._batch_arrays()[0][batch.index[monitor.expression]])
             return self.expression_value(monitor.expression).value
         if monitor.variable == "VEL":
             return self.expression_velocity(monitor.expression)
@@ -588,26 +633,33 @@ class TaskController:
         tau = t - self._t0
         n = self.n
         setpoints = {}
-        meas = bh.Measurement(0.0, 0.0, tau, dt)  # one measurement object, refilled per row
+        # one measurement object, refilled per row (only rows off the fast path read it)
+        meas = bh.Measurement(0.0, 0.0, tau, dt) if self._slow_rows else None
+        q = self.kin.q_ctrl
         try:
-            for A, lo, hi, w, rows, blocks, fast in self._level_buffers.values():
-                if fast is not None:
-                    pos, idx, target, pole, weight, tips, radius, fast_list = fast
-                    values, jac, rates = self._batch_arrays()
-                    y = values[idx]
-                    ref = pole * (target - y) - rates[idx]
-                    lo[pos] = ref
-                    hi[pos] = ref
-                    A[pos] = jac[idx]
-                    # cone fading (see _Row.effective_weight), vectorised
-                    d = np.minimum(np.abs(y - tips[:, 0]), np.abs(y - tips[:, 1]))
-                    near = d < radius
-                    wf = weight.copy()
-                    if near.any():
-                        wf[near] *= (d[near] / radius[near]) ** 2
-                    w[pos] = wf
-                    for r in fast_list:
-                        setpoints[r.name] = r.behaviour.target
+            fast = self._fast_rows
+            if fast is not None:
+                # bh.Positioning.bounds and _Row.effective_weight for all these rows at once
+                # (same operations), then copied into their levels
+                idx, yd, vd, profiled, pole, weight, tip0, tip1, radius, names, scatter = fast
+                for j, behaviour in profiled:  # moving set-points (a few scalar profiles)
+                    yd[j], vd[j] = behaviour.sample(tau)
+                values, jac, rates = self._batch_arrays()
+                y = values[idx]
+                ref = vd + pole * (yd - y) - rates[idx]
+                J = jac[idx]
+                # cone fading, vectorised
+                d = np.minimum(np.abs(y - tip0), np.abs(y - tip1))
+                near = d < radius
+                if np.count_nonzero(near):  # (a fraction of ndarray.any's cost)
+                    weight = weight.copy()
+                    weight[near] *= (d[near] / radius[near]) ** 2
+                for A, lo, hi, w, pos, sl in scatter:
+                    lo[pos] = hi[pos] = ref[sl]
+                    A[pos] = J[sl]
+                    w[pos] = weight[sl]
+                setpoints.update(zip(names, yd.tolist()))
+            for A, lo, hi, w, rows, blocks in self._level_buffers.values():
                 for i, row in rows:
                     val = self.expression_value(row.expression)
                     meas.y, meas.rate_ff = val.value, val.rate_ff
@@ -617,29 +669,26 @@ class TaskController:
                     w[i] = row.effective_weight(val.value)
                     setpoints[row.name] = row.behaviour.setpoint()
                 for sl, block in blocks:
-                    lo[sl], hi[sl] = block.bounds(self.kin.q_ctrl)
+                    lo[sl], hi[sl] = block.bounds(q)
                 # (infinite bounds are fine: daqp takes them, the osqp back end maps them)
-            qdot_lo, qdot_hi = -self.qdot_limit.copy(), self.qdot_limit.copy()
+            qdot_hi = self.qdot_limit
+            qdot_lo = -qdot_hi
+            if self._box_limit:
+                qdot_hi = qdot_hi.copy()
             for block in self._box_limit or ():
-                lo, hi = block.bounds(self.kin.q_ctrl)
-                idx = block.idx
+                lo, hi = block.bounds(q)
+                idx = block.sel
                 # a violated limit pushes back inside at most at the joint's velocity limit
                 qdot_lo[idx] = np.minimum(np.maximum(qdot_lo[idx], lo), qdot_hi[idx])
                 qdot_hi[idx] = np.maximum(np.minimum(qdot_hi[idx], hi), qdot_lo[idx])
 
-            def level(name):
-                A, lo, hi, w = self._level_buffers[name][:4]
-                return Level(A, lo, hi, w)
-
-            safety = level("safety")
-            soft = {name: level(name) for name in ("primary", "auxiliary")}
-            result = self.qp.solve(safety, list(soft.values()), qdot_lo, qdot_hi)
+            safety, soft = self._qp_levels
+            result = self.qp.solve(safety, soft, qdot_lo, qdot_hi)
             qdot = result.qdot
-            if not np.all(np.isfinite(qdot)):
+            if np.count_nonzero(np.isfinite(qdot)) < n:
                 raise QPError("non-finite solution")
             fault, slacks, truncated = None, result.slacks, result.truncated_at
-            # the QP skips empty levels: name the slacks it returns
-            solved = tuple(name for name, lvl in soft.items() if lvl.size)[:len(slacks)]
+            solved = self._slack_names[:len(slacks)]
         except (QPError, FloatingPointError, np.linalg.LinAlgError) as exc:
             qdot, fault, slacks, truncated = np.zeros(n), f"{type(exc).__name__}: {exc}", [], None
             solved = ()

@@ -110,6 +110,10 @@ class RobotKinematics:
                 raise KinematicsError(f"mimic joint {name!r} follows {master!r}, which is not controlled")
             mimic_rows.append((self._v_index[name], self.controlled_joints.index(master), float(mult)))
         self._mimic_rows = mimic_rows
+        self._S = np.zeros((model.nv, n))  # S of the module docstring
+        self._S[self._ctrl_v, np.arange(n)] = 1.0
+        for v_idx, k, mult in mimic_rows:
+            self._S[v_idx, k] += mult
 
         lo, hi = model.lowerPositionLimit, model.upperPositionLimit
         self.lower_limits = np.array([lo[self._q_slot[j][0]] for j in self.controlled_joints])
@@ -122,6 +126,15 @@ class RobotKinematics:
         self.q = pin.neutral(model)
         self._angle: dict[str, float] = {}  # continuous joints: the angle as given
         self.q_ctrl = np.zeros(n)  # controlled joint positions [rad or m]
+        # per-step copies as one gather: the controlled joints that are not continuous
+        # (k in q_ctrl, index in q); continuous ones are read from _angle
+        plain = [(k, self._q_slot[j][0]) for k, j in enumerate(self.controlled_joints) if not self._q_slot[j][1]]
+        self._plain_k = np.array([k for k, _ in plain], dtype=int)
+        self._plain_q = np.array([i for _, i in plain], dtype=int)
+        self._continuous_ctrl = [(k, j) for k, j in enumerate(self.controlled_joints) if self._q_slot[j][1]]
+        # q slots of a name order that set_ordered_positions has seen with no continuous joint
+        self._plain_orders: dict[tuple, np.ndarray | None] = {}
+        self._oMf = self.data.oMf  # the frame placements (a view of data, bound once)
         self._frame_ids: dict[str, int] = {}
         self._updated = False
 
@@ -137,21 +150,32 @@ class RobotKinematics:
     def set_ordered_positions(self, names: Sequence[str], values: np.ndarray) -> None:
         """Faster variant of :meth:`set_joint_positions` for a fixed name order."""
         q = self.q
-        for name, value in zip(names, values):
-            idx, continuous = self._q_slot[name]
-            if continuous:
-                q[idx], q[idx + 1] = np.cos(value), np.sin(value)
-                self._angle[name] = float(value)
-            else:
-                q[idx] = value
+        key = tuple(names)
+        slots = self._plain_orders.get(key, False)
+        if slots is False:  # first time this order: one scatter if no joint is continuous
+            found = [self._q_slot.get(name) for name in names]
+            slots = None if len(set(key)) < len(key) or any(f is None or f[1] for f in found) \
+                else np.array([f[0] for f in found], dtype=int)
+            if len(self._plain_orders) < 64:  # a control loop uses one or two orders
+                self._plain_orders[key] = slots
+        if slots is not None and hasattr(values, "__len__") and len(values) == len(slots):
+            q[slots] = values  # the control loop's case: a fixed order, one numpy call
+        else:
+            for name, value in zip(names, values):
+                idx, continuous = self._q_slot[name]
+                if continuous:
+                    q[idx], q[idx + 1] = np.cos(value), np.sin(value)
+                    self._angle[name] = float(value)
+                else:
+                    q[idx] = value
         self._refresh()
 
     def _refresh(self) -> None:
         # a continuous joint keeps the angle it was given (unwrapped, as the simulator
         # reports it), so that its value does not jump by 2π at ±π
-        for k, name in enumerate(self.controlled_joints):
-            idx, continuous = self._q_slot[name]
-            self.q_ctrl[k] = self._angle.get(name, 0.0) if continuous else self.q[idx]
+        self.q_ctrl[self._plain_k] = self.q[self._plain_q]
+        for k, name in self._continuous_ctrl:
+            self.q_ctrl[k] = self._angle.get(name, 0.0)
         pin.computeJointJacobians(self.model, self.data, self.q)  # also runs forward kinematics
         pin.updateFramePlacements(self.model, self.data)
         self._updated = True
@@ -179,16 +203,17 @@ class RobotKinematics:
         if not self._updated:
             raise KinematicsError("set the joint positions before asking for frames")
         fid = self.frame_id(name)
-        oMf = self.data.oMf[fid]
+        T = self._oMf[fid].homogeneous  # a fresh 4 x 4 copy: one call instead of two copies
         J = pin.getFrameJacobian(self.model, self.data, fid, pin.LOCAL_WORLD_ALIGNED)
-        return FrameState(oMf.translation.copy(), oMf.rotation.copy(), self.reduce_jacobian(J), ZERO_TWIST)
+        return FrameState(T[:3, 3], T[:3, :3], self.reduce_jacobian(J), ZERO_TWIST)
 
     def reduce_jacobian(self, J_full: np.ndarray) -> np.ndarray:
         """J_full · S: columns of the controlled joints, mimic joints folded into their master."""
-        if self._ctrl_slice is not None and not self._mimic_rows:
+        if self._mimic_rows:
+            # one small product (~3x cheaper than gathering columns and adding the mimic
+            # ones): each column has one or two non-zero terms, J[:, v(master)] + mult J[:, v(mimic)]
+            return J_full.dot(self._S)
+        if self._ctrl_slice is not None:
             return J_full[:, self._ctrl_slice]
-        J = J_full[:, self._ctrl_v]
-        for v_idx, k, mult in self._mimic_rows:
-            J[:, k] += mult * J_full[:, v_idx]
-        return J
+        return J_full[:, self._ctrl_v]
 

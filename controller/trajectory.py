@@ -29,9 +29,11 @@ class TrapezoidalProfile:
     def __post_init__(self):
         if self.max_velocity <= 0 or self.max_acceleration <= 0:
             raise ValueError("max_velocity and max_acceleration must be positive")
+        # the shape is sampled at every control step: computed once (the profile is frozen)
+        object.__setattr__(self, "_shape", self._compute_shape())
+        object.__setattr__(self, "_sign", 1.0 if self.goal >= self.start else -1.0)
 
-    @property
-    def _shape(self) -> tuple[float, float, float]:
+    def _compute_shape(self) -> tuple[float, float, float]:
         """(peak velocity, acceleration time, cruise time)."""
         distance = abs(self.goal - self.start)
         v, a = self.max_velocity, self.max_acceleration
@@ -47,7 +49,7 @@ class TrapezoidalProfile:
 
     def sample(self, t: float) -> tuple[float, float]:
         """Set-point position and velocity at time ``t`` [s] since the profile started."""
-        sign = 1.0 if self.goal >= self.start else -1.0
+        sign = self._sign
         peak, t_acc, t_cruise = self._shape
         a = self.max_acceleration
         if t <= 0.0:

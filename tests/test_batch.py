@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from controller import geometry as geo
-from controller.batch import TYPES, BatchEvaluator, specs_from_program
+from controller.batch import SPARSE_FROM, TYPES, BatchEvaluator, specs_from_program
 from controller.frames import ZERO_TWIST, FrameState
 
 N = 7
@@ -280,6 +280,36 @@ def test_mixed_batch(K):
             a, b = pool[cls.p1][rng.integers(3)], pool[cls.p2][rng.integers(3)]
             specs.append((f"e{k}", t, a, b))
         assert_matches(specs, states)
+
+
+@pytest.mark.parametrize("K", [SPARSE_FROM, 150])
+def test_large_batch_sums_the_gradient_entries_alone(K):
+    """From SPARSE_FROM expressions on, the Jacobians and rates are summed from Gamma's
+    non-zero entries only (linear in K): equal to the scalar code and to the dense products
+    (to TOL), and the exact zeros of the fallbacks and of a vector read twice are kept."""
+    rng = np.random.default_rng(K)
+    types = sorted(geo.EXPRESSIONS)
+    for _ in range(3):
+        states = frame_pool(rng)
+        specs = random_specs(rng, types, K, list(states))
+        be, out = batch(specs, states)
+        assert be._sparse
+        assert_matches(specs, states, out=out)
+        be._sparse = False  # the dense products on the same evaluator
+        v, J, r = be.evaluate(states)
+        scale = np.maximum(1.0, np.max(np.abs(np.column_stack((v, J, r))), axis=1))
+        assert np.all(np.abs(np.column_stack((J, r)) - np.column_stack(out[1:])) <= TOL * scale[:, None])
+        assert np.array_equal(v, out[0])
+    # the ill-defined points, repeated up to K expressions
+    R = random_rotation(rng)
+    states = {"a/f": make_frame(rng, "driven", rotation=R), "b/f": make_frame(rng, "driven", rotation=R.copy())}
+    cases = [c for c in singular_cases(rng) if not c[0].endswith(("1e-7", "1e-6"))]
+    cases = [(f"{name}#{i}", t, a, b, zero) for i in range(-(-K // len(cases))) for name, t, a, b, zero in cases]
+    be, (v, J, r) = batch([c[:4] for c in cases], states)
+    assert be._sparse
+    for k, (name, t, a, b, zero) in enumerate(cases):
+        if zero:
+            assert not J[k].any() and r[k] == 0.0, name
 
 
 def test_same_primitive_twice():
