@@ -1,6 +1,6 @@
 """Prolog rules over the knowledge base: feasibility with explanations, action sequences,
 task specs (``robohow.pl``, asked through :class:`knowledge.reasoner.Reasoner`)."""
-from .reasoner import (  # noqa: F401
+from .reasoner import (
     ActionVerdict,
     Feasibility,
     InfeasibleTaskError,
@@ -8,3 +8,6 @@ from .reasoner import (  # noqa: F401
     Reasoner,
     render_chain,
 )
+
+__all__ = ["ActionVerdict", "Feasibility", "InfeasibleTaskError", "PrologUnavailableError",
+           "Reasoner", "render_chain"]

@@ -2,7 +2,6 @@
 KB's numbers, and PyBullet shows the printer's front texture on its model."""
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -70,7 +69,7 @@ def test_regenerated_assets_match_the_shipped_ones(tmp_path, front):
 
 
 def test_pybullet_shows_the_front_texture(front):
-    from sim.world import World, quiet_stdout  # noqa: F401  (imports pybullet quietly)
+    from sim.world import World  # (imports pybullet quietly first)
     import pybullet as p
 
     world = World()
