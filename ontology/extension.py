@@ -84,6 +84,7 @@ __all__ = [
     "check_object_graph",
     "default_layer_dir",
     "layer_files",
+    "layer_objects",
     "remove_object",
     "yaml_to_turtle",
 ]
@@ -989,7 +990,7 @@ def remove_object(name: str, *, layer_dir: Optional[PathLike] = None,
         shipped = KnowledgeBase.load(list(SHIPPED_FILES), cache_dir=cache_dir)
         where = "is shipped with robohow, not in the user layer" if name in shipped.objects() else \
             "is not an object of the user layer"
-        known = ", ".join(sorted(_layer_objects(files))) or "none"
+        known = ", ".join(sorted(layer_objects(files))) or "none"
         raise ExtensionError([f"{name} {where} ({layer}; its objects: {known})"], source=name)
     path, g = owner
     described = sorted(KnowledgeBase.name(s) for s in set(g.subjects(RH.sceneName, None)))
@@ -1015,13 +1016,17 @@ def remove_object(name: str, *, layer_dir: Optional[PathLike] = None,
     return path
 
 
-def _layer_objects(files: Sequence[Path]) -> list[str]:
-    names = []
+def layer_objects(files: Sequence[Path]) -> dict[str, Path]:
+    """Object name -> the layer file that describes it (files that do not parse are skipped:
+    loading the knowledge base reports them)."""
+    out: dict[str, Path] = {}
     for path in files:
         g = Graph()
         try:
             g.parse(str(path), format="turtle")
         except Exception:
             continue
-        names.extend(KnowledgeBase.name(s) for s in set(g.subjects(RH.sceneName, None)))
-    return names
+        for s in set(g.subjects(RH.sceneName, None)):
+            if isinstance(s, URIRef):
+                out[KnowledgeBase.name(s)] = path
+    return out

@@ -136,23 +136,10 @@ def _most_specific(g, classes: list) -> list:
 
 def _object_layers(kb, shipped: set) -> dict[str, str]:
     """Object name -> the user-layer file that describes it (shipped objects are absent)."""
-    import rdflib
+    from ontology.extension import layer_objects
 
-    from ontology.kb import RH
-
-    out = {}
-    for path in kb.paths:
-        if path.resolve() in shipped:
-            continue
-        g = rdflib.Graph()
-        try:
-            g.parse(str(path), format="turtle")
-        except Exception:
-            continue
-        for s in g.subjects(rdflib.RDF.type, None):
-            if isinstance(s, rdflib.URIRef) and str(s).startswith(str(RH)) and s in set(g.subjects(RH.sceneName, None)):
-                out[kb.name(s)] = str(path)
-    return out
+    return {name: str(path) for name, path in
+            layer_objects([p for p in kb.paths if p.resolve() not in shipped]).items()}
 
 
 def cmd_kb_query(args) -> int:
