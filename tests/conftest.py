@@ -1,5 +1,28 @@
 """Test-session settings shared by every test module."""
+import shutil
+
 import pytest
+
+JAVA_MISSING_REASON = "HermiT needs a Java runtime (make system-deps installs one): java is not on the PATH"
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "java: reasons with HermiT, which needs a Java runtime "
+                            "(skipped without one)")
+
+
+def pytest_collection_modifyitems(config, items):
+    if shutil.which("java") is None:
+        skip = pytest.mark.skip(reason=JAVA_MISSING_REASON)
+        for item in items:
+            if "java" in item.keywords:
+                item.add_marker(skip)
+
+
+@pytest.fixture(scope="module")
+def cache_dir(tmp_path_factory):
+    """A reasoner cache of the test module's own: HermiT runs there at least once."""
+    return tmp_path_factory.mktemp("kb-cache")
 
 
 @pytest.fixture(autouse=True, scope="session")

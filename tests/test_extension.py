@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 import re
-import shutil
 from pathlib import Path
 from types import SimpleNamespace
 from typing import Optional
@@ -31,8 +30,7 @@ from ontology.extension import (
 
 REPO = Path(__file__).resolve().parents[1]
 EXAMPLES = REPO / "examples"
-requires_java = pytest.mark.skipif(shutil.which("java") is None,
-                                   reason="HermiT needs a Java runtime: java is not on the PATH")
+requires_java = pytest.mark.java  # skipped without a Java runtime (tests/conftest.py)
 
 # broken example -> what one of its error messages must say
 BROKEN = {
@@ -74,14 +72,7 @@ def _num(v) -> Optional[float]:
 
 # ------------------------------------------------------------------------------ fixtures
 @pytest.fixture(scope="module")
-def cache_dir(tmp_path_factory) -> Path:
-    return tmp_path_factory.mktemp("kb-cache")
-
-
-@pytest.fixture(scope="module")
 def base(cache_dir) -> KnowledgeBase:
-    if shutil.which("java") is None:
-        pytest.skip("HermiT needs a Java runtime: java is not on the PATH")
     return KnowledgeBase.load(cache_dir=cache_dir)
 
 

@@ -11,7 +11,6 @@ from __future__ import annotations
 import json
 import os
 import re
-import shutil
 import subprocess
 import sys
 import time
@@ -26,8 +25,7 @@ from planner.cli import main
 
 REPO = Path(__file__).resolve().parents[1]
 GOLDEN = REPO / "tests" / "data" / "drawer_program.json"
-requires_java = pytest.mark.skipif(shutil.which("java") is None,
-                                   reason="HermiT needs a Java runtime (make system-deps installs one)")
+requires_java = pytest.mark.java  # skipped without a Java runtime (tests/conftest.py)
 pytestmark = requires_java
 
 TEST_PLATFORMS = """

@@ -24,19 +24,11 @@ from ontology import (
 )
 
 REPO = Path(__file__).resolve().parents[1]
-requires_java = pytest.mark.skipif(shutil.which("java") is None,
-                                   reason="HermiT needs a Java runtime: java is not on the PATH")
+requires_java = pytest.mark.java  # skipped without a Java runtime (tests/conftest.py)
 
 
 @pytest.fixture(scope="module")
-def cache_dir(tmp_path_factory) -> Path:
-    return tmp_path_factory.mktemp("kb-cache")
-
-
-@pytest.fixture(scope="module")
-def kb(cache_dir) -> KnowledgeBase:
-    if shutil.which("java") is None:
-        pytest.skip("HermiT needs a Java runtime: java is not on the PATH")
+def kb(cache_dir) -> KnowledgeBase:  # (tests using it are marked requires_java)
     return KnowledgeBase.load(cache_dir=cache_dir)
 
 
