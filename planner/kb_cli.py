@@ -100,9 +100,10 @@ def _listing(kb, what: str) -> list[dict]:
         return str(g.value(node, RDFS.label) or kb.name(node))
 
     if what == "robots":
-        models = simulated_robots(kb)
+        models = simulation_models(kb)
+        simulated = simulated_robots(kb, models)
         return [{"name": n, "label": label(kb.iri(n)), "simulation_model": models.get(n),
-                 "simulated": check_simulated(kb, n) is None,
+                 "simulated": n in simulated,
                  "capabilities": kb.capabilities(n)} for n in kb.robots()]
     if what == "objects":
         shipped = {p.resolve() for p in SHIPPED_FILES}
@@ -218,7 +219,7 @@ def _print_what_is_feasible(reasoner, objects: list[str]) -> None:
     from sim.chest import buildable_class
 
     kb = reasoner.kb
-    simulated = [r for r in kb.robots() if check_simulated(kb, r) is None]
+    simulated = simulated_robots(kb)
     for obj in objects:
         runnable = buildable_class(kb, obj)
         for task in kb.tasks():
@@ -398,8 +399,8 @@ def print_request_for_help(reasoner, f, *, file=None, override: bool = False) ->
     if f.object:
         able = [g.robot for g in reasoner.matrix(f.task, obj=f.object) if g.feasible]
         if able:
-            names = ", ".join(r + ("" if check_simulated(reasoner.kb, r) is None else " (not simulated)")
-                              for r in able)
+            simulated = simulated_robots(reasoner.kb)
+            names = ", ".join(r + ("" if r in simulated else " (not simulated)") for r in able)
             print(f"  - or give the task to a robot that can: {names}", file=file)
     if override:
         print("(to run it in simulation all the same: --no-feasibility-check)", file=file)
@@ -469,20 +470,26 @@ def _simulation_model(kb, obj: str):
         raise CommandError(f"cannot simulate {obj}: {exc}") from None
 
 
-def simulated_robots(kb) -> dict[str, str]:
-    """KB robot name -> its simulation model key."""
+def simulation_models(kb) -> dict[str, str]:
+    """KB robot name -> its simulation model key (rh:simulationModel)."""
     rows = kb.sparql("SELECT ?r ?m WHERE { ?r rh:simulationModel ?m }")
     return {kb.name(r): str(m) for r, m in rows}
 
 
-def check_simulated(kb, robot: str) -> Optional[str]:
-    """``None`` if ``robot`` runs in the simulation, else why not."""
+def simulated_robots(kb, models: Optional[dict[str, str]] = None) -> list[str]:
+    """The KB robots the simulation runs: a model that sim/robots.py sets up."""
     from sim.robots import ROBOTS
 
-    models = simulated_robots(kb)
+    models = simulation_models(kb) if models is None else models
+    return sorted(r for r, m in models.items() if m in ROBOTS)
+
+
+def check_simulated(kb, robot: str) -> Optional[str]:
+    """``None`` if ``robot`` runs in the simulation, else why not."""
+    models = simulation_models(kb)
+    simulated = simulated_robots(kb, models)
+    if robot in simulated:
+        return None
     if robot not in models:
-        return f"{robot} is described for reasoning only (no simulation model); simulated: {', '.join(sorted(set(models) & set(ROBOTS)))}"
-    if models[robot] not in ROBOTS:
-        return (f"{robot} has no simulation set-up yet (sim/robots.py); simulated: "
-                f"{', '.join(sorted(set(models) & set(ROBOTS)))}")
-    return None
+        return f"{robot} is described for reasoning only (no simulation model); simulated: {', '.join(simulated)}"
+    return f"{robot} has no simulation set-up yet (sim/robots.py); simulated: {', '.join(simulated)}"
