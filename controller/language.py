@@ -328,7 +328,42 @@ class ExternalMonitor(_MonitorBase):
     variable: str = Field(min_length=1)
 
 
-Monitor = Annotated[Union[ExpressionMonitor, ExternalMonitor], Field(discriminator="type")]
+class CompositeMonitor(_Strict):
+    """A monitor over other monitors of the program: one condition made of several.
+
+    It has no comparison and no bounds: it holds or not, and its monitored value (in the
+    trace) is 1.0 when it holds, 0.0 when it does not.  The listed monitors may be composite
+    themselves (an ``all`` of ``any``) but may not list, directly or through others, this
+    one.  Their own events are raised only if the task lists them too: a state that waits
+    for "near and aligned" is not also woken by "near".  Level-triggered like every monitor.
+    """
+
+    event: str = Field(min_length=1)
+    monitors: list[str] = Field(min_length=1, description=(
+        "names of other monitors of the program (composite ones too), each once"))
+
+
+class AllMonitor(CompositeMonitor):
+    """Raises ``event`` when every monitor in ``monitors`` holds ("near and aligned").
+
+    No comparison and no bounds: its monitored value is 1.0 when it holds, else 0.0.  The
+    listed monitors' own events are raised only if the task lists them too.
+    """
+
+    type: Literal["all"]
+
+
+class AnyMonitor(CompositeMonitor):
+    """Raises ``event`` when at least one monitor in ``monitors`` holds ("near or late").
+
+    No comparison and no bounds: its monitored value is 1.0 when it holds, else 0.0.  The
+    listed monitors' own events are raised only if the task lists them too.
+    """
+
+    type: Literal["any"]
+
+
+Monitor = Annotated[Union[ExpressionMonitor, ExternalMonitor, AllMonitor, AnyMonitor], Field(discriminator="type")]
 
 
 # --- tasks and the program (§6.3, §6.4) -----------------------------------------------------
@@ -370,6 +405,24 @@ class Program(_Strict):
 
     def primitive(self, ref: PrimitiveRef) -> Primitive:
         return self.primitives[ref] if isinstance(ref, str) else ref
+
+    def monitor_leaves(self, names: list[str]) -> list[str]:
+        """The expression and external monitors that the monitors ``names`` read: composite
+        monitors unfolded, recursively; in order of first appearance, each once."""
+        leaves: dict[str, None] = {}
+        seen: set[str] = set()
+        todo = list(reversed(names))
+        while todo:
+            name = todo.pop()
+            if name in seen:
+                continue
+            seen.add(name)
+            m = self.monitors[name]
+            if isinstance(m, CompositeMonitor):
+                todo.extend(reversed(m.monitors))
+            else:
+                leaves[name] = None
+        return list(leaves)
 
 
 # --- cross-reference checks -----------------------------------------------------------------
@@ -422,6 +475,21 @@ def _check_references(program: Program) -> list[tuple[str, str]]:
                 and program.expressions[m.expression].joint == "*":
             errors.append((f"monitors.{name}.expression", "a monitor watches one value: name a joint, not '*'"))
 
+    for name, m in program.monitors.items():
+        if not isinstance(m, CompositeMonitor):
+            continue
+        listed: set[str] = set()
+        for i, ref in enumerate(m.monitors):
+            path = f"monitors.{name}.monitors.{i}"
+            if ref == name:
+                errors.append((path, f"monitor {name!r} cannot list itself"))
+            elif ref not in program.monitors:
+                errors.append((path, f"unknown monitor {ref!r}"))
+            elif ref in listed:
+                errors.append((path, f"monitor {ref!r} is already listed"))
+            listed.add(ref)
+    errors += _monitor_cycles(program)
+
     for name, task in program.tasks.items():
         seen: dict[str, str] = {}
         for level in ("safety", "primary", "auxiliary"):
@@ -466,6 +534,48 @@ def _check_references(program: Program) -> list[tuple[str, str]]:
                 errors.append((f"{path}.transitions.{event}",
                                f"no monitor of task {state.task!r} raises {event!r} "
                                f"(raised: {', '.join(sorted(raised))})"))
+    return errors
+
+
+def _monitor_cycles(program: Program) -> list[tuple[str, str]]:
+    """Cycles among composite monitors (a listing b listing a).
+
+    A composite that lists itself, directly or through others, would need its own value to
+    compute its value.  The message gives the cycle's path from the monitor of the cycle
+    that comes first in the program; the error is on that monitor's field that starts the
+    cycle.  Monitors that list each other in several cycles get at least one of them
+    reported (there can be exponentially many); with it broken, the next shows.  (A monitor
+    listing itself is reported by the caller.)
+    """
+    order = {name: k for k, name in enumerate(program.monitors)}
+    edges = {name: [ref for ref in dict.fromkeys(m.monitors)
+                    if ref != name and isinstance(program.monitors.get(ref), CompositeMonitor)]
+             for name, m in program.monitors.items() if isinstance(m, CompositeMonitor)}
+    errors, reported = [], set()
+    state: dict[str, str] = {}  # "open" while on the current path, then "done"
+    for root in edges:
+        if root in state:
+            continue
+        state[root] = "open"
+        path, stack = [root], [iter(edges[root])]
+        while stack:
+            ref = next(stack[-1], None)
+            if ref is None:
+                state[path.pop()] = "done"
+                stack.pop()
+            elif state.get(ref) == "open":
+                cycle = path[path.index(ref):]
+                k = min(range(len(cycle)), key=lambda i: order[cycle[i]])
+                cycle = cycle[k:] + cycle[:k]
+                if tuple(cycle) not in reported:
+                    reported.add(tuple(cycle))
+                    i = program.monitors[cycle[0]].monitors.index(cycle[1])
+                    errors.append((f"monitors.{cycle[0]}.monitors.{i}",
+                                   f"monitors listing each other in a cycle: {' -> '.join(cycle + cycle[:1])}"))
+            elif ref not in state:
+                state[ref] = "open"
+                path.append(ref)
+                stack.append(iter(edges[ref]))
     return errors
 
 

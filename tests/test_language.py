@@ -347,6 +347,133 @@ def test_external_monitor_extra_field_path():
     assert paths_of(data) == ["monitors.at_handle.foo"]
 
 
+# --- composite monitors: all / any of other monitors ----------------------------------------
+NEAR = {"type": "expression", "expression": "grasp_to_handle", "comparison": "LESS", "upper": 0.002,
+        "event": "near"}
+ALIGNED = {"type": "expression", "expression": "grasp_handle_misalignment", "comparison": "GREATER",
+           "lower": 3.13, "event": "aligned"}
+LATE = {"type": "external", "variable": "state_time", "comparison": "GREATER", "lower": 10.0, "event": "late"}
+
+
+def with_grasp_ready(**monitors) -> dict:
+    """The drawer program whose approach waits for ``grasp_ready``: near AND aligned."""
+    data = drawer()
+    data["monitors"].update(near=NEAR, aligned=ALIGNED, late=LATE,
+                            grasp_ready={"type": "all", "monitors": ["near", "aligned"], "event": "grasp_ready"})
+    data["monitors"].update(monitors)
+    data["tasks"]["approach"]["monitors"] = ["grasp_ready"]
+    data["states"]["S.1"]["transitions"] = {"grasp_ready": "S.2"}
+    return data
+
+
+def test_composite_monitors_validate_and_nest():
+    data = with_grasp_ready(ready_or_late={"type": "any", "monitors": ["grasp_ready", "late"], "event": "go"})
+    data["tasks"]["approach"]["monitors"] = ["ready_or_late", "near"]
+    data["states"]["S.1"]["transitions"] = {"go": "S.2", "near": "S.2"}
+    program = program_from_data(data)
+    ready = program.monitors["grasp_ready"]
+    assert ready.type == "all" and ready.monitors == ["near", "aligned"] and ready.event == "grasp_ready"
+    assert program.monitors["ready_or_late"].type == "any"
+    # what the task's monitors read, composites unfolded: each leaf once, in order
+    assert program.monitor_leaves(["ready_or_late", "near"]) == ["near", "aligned", "late"]
+    assert program_from_data(json.loads(json.dumps(program.model_dump(mode="json")))) == program
+
+
+def test_transition_on_a_composite_members_event_needs_the_member_in_the_task():
+    """A composite raises its own event only: 'near' is not raised by a task listing grasp_ready."""
+    data = with_grasp_ready()
+    data["states"]["S.1"]["transitions"]["near"] = "S.2"
+    (path, msg), = errors_of(data)
+    assert path == "states.S.1.transitions.near"
+    assert "'near'" in msg and "grasp_ready" in msg
+    data["tasks"]["approach"]["monitors"].append("near")
+    program_from_data(data)
+
+
+@pytest.mark.parametrize("members,expected", [
+    (["near", "alligned"], ("monitors.grasp_ready.monitors.1", "unknown monitor 'alligned'")),
+    ([], ("monitors.grasp_ready.monitors", "list should have at least 1 item after validation, not 0")),
+    (["near", "grasp_ready"], ("monitors.grasp_ready.monitors.1", "monitor 'grasp_ready' cannot list itself")),
+    (["near", "aligned", "near"], ("monitors.grasp_ready.monitors.2", "monitor 'near' is already listed")),
+    ("near", ("monitors.grasp_ready.monitors", "input should be a valid list")),
+], ids=["unknown", "empty", "itself", "twice", "not_a_list"])
+def test_bad_composite_member_list(members, expected):
+    data = with_grasp_ready()
+    data["monitors"]["grasp_ready"]["monitors"] = members
+    assert errors_of(data) == [expected]
+
+
+@pytest.mark.parametrize("extra", [{"comparison": "LESS"}, {"upper": 1.0}, {"variable": "POS"},
+                                   {"expression": "grasp_to_handle"}],
+                         ids=["comparison", "bound", "variable", "expression"])
+def test_composite_monitor_takes_no_comparison(extra):
+    data = with_grasp_ready()
+    data["monitors"]["grasp_ready"].update(extra)
+    (field,) = extra
+    assert errors_of(data) == [(f"monitors.grasp_ready.{field}", "extra inputs are not permitted")]
+
+
+def test_composite_monitor_without_members_or_event():
+    data = with_grasp_ready()
+    del data["monitors"]["grasp_ready"]["monitors"]
+    del data["monitors"]["grasp_ready"]["event"]
+    assert sorted(errors_of(data)) == [("monitors.grasp_ready.event", "field required"),
+                                       ("monitors.grasp_ready.monitors", "field required")]
+
+
+def test_composite_monitor_cycle_is_reported_with_its_path():
+    data = with_grasp_ready(
+        a={"type": "all", "monitors": ["near", "b"], "event": "e"},
+        b={"type": "any", "monitors": ["late", "c"], "event": "e"},
+        c={"type": "all", "monitors": ["a"], "event": "e"})
+    assert errors_of(data) == [("monitors.a.monitors.1", "monitors listing each other in a cycle: a -> b -> c -> a")]
+
+
+def test_intertwined_composite_monitor_cycles_are_reported_one_at_a_time():
+    """c lists a and b, a lists b, b lists c: cycles c a b and c b.  The validator reports a
+    cycle of the group (not every cycle: there can be exponentially many); with that one
+    broken, the next."""
+    data = with_grasp_ready(
+        c={"type": "any", "monitors": ["a", "b"], "event": "e"},
+        a={"type": "all", "monitors": ["b"], "event": "e"},
+        b={"type": "all", "monitors": ["c"], "event": "e"})
+    assert errors_of(data) == [("monitors.c.monitors.0", "monitors listing each other in a cycle: c -> a -> b -> c")]
+    data["monitors"]["a"]["monitors"] = ["near"]
+    assert errors_of(data) == [("monitors.c.monitors.1", "monitors listing each other in a cycle: c -> b -> c")]
+    data["monitors"]["b"]["monitors"] = ["a"]
+    program_from_data(data)
+
+
+def test_shared_composite_members_are_no_cycle():
+    """A diamond (two composites sharing a member, a third over both) is not a cycle."""
+    data = with_grasp_ready(
+        near_and_late={"type": "all", "monitors": ["near", "late"], "event": "e1"},
+        both={"type": "any", "monitors": ["grasp_ready", "near_and_late", "near"], "event": "e2"})
+    program = program_from_data(data)
+    assert program.monitor_leaves(["both"]) == ["near", "aligned", "late"]
+
+
+def test_json_schema_accepts_composite_monitors_and_rejects_bad_ones():
+    validator = jsonschema.Draft202012Validator(json_schema())
+    data = _vectors_as_objects(with_grasp_ready(either={"type": "any", "monitors": ["grasp_ready", "late"],
+                                                        "event": "either"}))
+    program_from_data(data)
+    assert [e.message for e in validator.iter_errors(data)] == []
+    for bad in ({"type": "all", "monitors": [], "event": "e"},
+                {"type": "all", "monitors": ["near"], "event": "e", "comparison": "LESS", "upper": 1.0},
+                {"type": "any", "monitors": ["near"]},
+                {"type": "both", "monitors": ["near"], "event": "e"}):
+        data["monitors"]["grasp_ready"] = bad
+        assert list(validator.iter_errors(data)), bad
+        errors_of(data)  # and so does the language
+    # the published descriptions say what a composite is, and that it has no comparison
+    defs = json_schema()["$defs"]
+    for name, word in (("AllMonitor", "every"), ("AnyMonitor", "at least one")):
+        assert word in defs[name]["description"] and "No comparison" in defs[name]["description"]
+        assert set(defs[name]["properties"]) == {"type", "monitors", "event"}
+        assert defs[name]["additionalProperties"] is False
+
+
 # --- states, tasks, the program --------------------------------------------------------------
 def test_state_without_timeout():
     data = drawer()

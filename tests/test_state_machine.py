@@ -170,3 +170,32 @@ def test_events_list_is_not_modified():
     events = ["nothing"]
     sm.handle(100.0, events)  # the timeout is added internally
     assert events == ["nothing"]
+
+
+def _wait_for_near_and_aligned(d):
+    """S.1 ends on grasp_ready (near AND aligned); S.2 also ends early on lost_or_late."""
+    d["monitors"].update(
+        near={"type": "expression", "expression": "grasp_to_handle", "comparison": "LESS", "upper": 0.002,
+              "event": "near"},
+        aligned={"type": "expression", "expression": "grasp_handle_misalignment", "comparison": "GREATER",
+                 "lower": 3.13, "event": "aligned"},
+        grasp_ready={"type": "all", "monitors": ["near", "aligned"], "event": "grasp_ready"},
+        late={"type": "external", "variable": "state_time", "comparison": "GREATER", "lower": 4.0,
+              "event": "late"},
+        lost_or_late={"type": "any", "monitors": ["grasp_lost", "late"], "event": "give_up"})
+    d["tasks"]["approach"]["monitors"] = ["grasp_ready"]
+    d["states"]["S.1"]["transitions"] = {"grasp_ready": "S.2"}
+    d["tasks"]["grasp"]["monitors"].append("lost_or_late")
+    d["states"]["S.2"]["transitions"]["give_up"] = "failure"
+
+
+def test_composite_monitor_events_switch_states():
+    sm = StateMachine(drawer(_wait_for_near_and_aligned))
+    # the members' events are not the state's: only the composite's moves it
+    assert sm.handle(1.0, ["near", "aligned"]) is None and sm.state == "S.1"
+    tr = sm.handle(2.0, ["grasp_ready"])
+    assert (tr.source, tr.target, tr.event) == ("S.1", "S.2", "grasp_ready")
+    assert sm.handle(3.0, ["lost", "late"]) is None and sm.state == "S.2"
+    tr = sm.handle(3.5, ["give_up"])
+    assert (tr.source, tr.target, tr.event) == ("S.2", "failure", "give_up")
+    assert sm.finished and not sm.succeeded
