@@ -22,7 +22,7 @@ from controller.batch import BatchEvaluator, specs_from_program
 from controller.geometry import (EXPRESSIONS, ExpressionValue, WorldLine, WorldPlane, frame_vectors_in_world,
                                  local_skews)
 from controller.kinematics import KinematicsError, RobotKinematics
-from controller.monitors import Comparison, MonitorRuntime
+from controller.monitors import Comparison, CompositeRuntime, MonitorRuntime
 from controller.qp import HierarchicalQP, Level, QPError
 
 _EQUALITY_BEHAVIOURS = ("positioning", "compliant_positioning", "move_toward", "physical_interaction")
@@ -171,7 +171,8 @@ class TaskController:
         self.force_sensor = force_sensor
         self.task_name: str | None = None
         self._rows: list[_Row] = []
-        self._monitors: list[MonitorRuntime] = []
+        self._monitors: list[MonitorRuntime | CompositeRuntime] = []
+        self._runtimes: dict[str, MonitorRuntime | CompositeRuntime] = {}  # by monitor name
         self._t0 = 0.0
         self._frames: dict[str, FrameState] = {}
         self._values: dict[str, ExpressionValue] = {}
@@ -558,7 +559,9 @@ class TaskController:
             task = self.program.tasks[task_name]
             names = [self.program.constraints[c].expression
                      for level in ("safety", "primary", "auxiliary") for c in getattr(task, level)]
-            names += [m.expression for m in map(self.program.monitors.__getitem__, task.monitors)
+            # the expressions of the monitors that the task's monitors read (a composite's too)
+            names += [m.expression for m in map(self.program.monitors.__getitem__,
+                                                self.program.monitor_leaves(task.monitors))
                       if isinstance(m, lang.ExpressionMonitor)]
             names = [e for e in dict.fromkeys(names)
                      if isinstance(self.program.expressions[e], lang.GeometricExpression)]
@@ -609,13 +612,26 @@ class TaskController:
 
     # --- one control step ------------------------------------------------------------------
 
-    def monitor_runtime(self, name: str) -> MonitorRuntime:
-        """The runtime form of a program monitor (active or not), to read its value."""
-        m = self.program.monitors[name]
-        expression = m.expression if isinstance(m, lang.ExpressionMonitor) else None
-        return MonitorRuntime(name, m.event, Comparison.of(m), expression, m.variable)
+    def monitor_runtime(self, name: str) -> MonitorRuntime | CompositeRuntime:
+        """The runtime form of a program monitor (active or not), to read its value.
 
-    def monitored_value(self, monitor: MonitorRuntime, external: Mapping[str, float]) -> float:
+        Built once per monitor: composites that share a member share its runtime.
+        """
+        runtime = self._runtimes.get(name)
+        if runtime is None:
+            m = self.program.monitors[name]
+            if isinstance(m, lang.CompositeMonitor):
+                runtime = CompositeRuntime(name, m.event, m.type, tuple(map(self.monitor_runtime, m.monitors)))
+            else:
+                expression = m.expression if isinstance(m, lang.ExpressionMonitor) else None
+                runtime = MonitorRuntime(name, m.event, Comparison.of(m), expression, m.variable)
+            self._runtimes[name] = runtime
+        return runtime
+
+    def monitored_value(self, monitor: MonitorRuntime | CompositeRuntime, external: Mapping[str, float]) -> float:
+        """The value a monitor compares (NaN if not measured); 1.0 / 0.0 for a composite."""
+        if isinstance(monitor, CompositeRuntime):
+            return 1.0 if self._holds(monitor, external, {}) else 0.0
         if monitor.expression is None:
             return float(external.get(monitor.variable, math.nan))
         if monitor.variable == "POS":
@@ -626,6 +642,19 @@ class TaskController:
         if monitor.variable == "VEL":
             return self.expression_velocity(monitor.expression)
         return self.expression_force(monitor.expression)
+
+    def _holds(self, monitor: MonitorRuntime | CompositeRuntime, external: Mapping[str, float],
+               held: dict[str, bool]) -> bool:
+        """Whether a monitor holds now; ``held`` remembers the monitors already decided at
+        this instant, so that a member shared by several composites is evaluated once."""
+        result = held.get(monitor.name)
+        if result is None:
+            if isinstance(monitor, CompositeRuntime):
+                result = monitor.combine(self._holds(m, external, held) for m in monitor.members)
+            else:
+                result = monitor.comparison.holds(self.monitored_value(monitor, external))
+            held[monitor.name] = result
+        return result
 
     def step(self, t: float, dt: float, *, external: Mapping[str, float] | None = None) -> StepResult:
         """Compute the joint velocities for time ``t`` [s]; the kinematics must be current."""
@@ -694,11 +723,10 @@ class TaskController:
             solved = ()
         self.last_setpoints = setpoints
 
-        events = []
+        events, held = [], {}
         for monitor in self._monitors:
-            event = monitor.check(self.monitored_value(monitor, external))
-            if event is not None:
-                events.append(event)
+            if self._holds(monitor, external, held):
+                events.append(monitor.event)
         if fault is not None:
             events.insert(0, "fault")
         return StepResult(qdot, events, fault, slacks, truncated, solved)

@@ -3,13 +3,15 @@
 An expression monitor watches the position (value), velocity (J q̇ + ẏ_ff) or force of an
 expression; an external monitor watches a named value computed elsewhere: the time spent in
 the current state, a value the simulation publishes (``chest/drawer_joint``), a measurement
-from perception.  A monitor is level-triggered: it raises its event at every control instant
-at which its predicate holds; the state machine acts on the first one.
+from perception; a composite monitor (``all`` / ``any``) holds when all / any of the monitors
+it lists hold.  A monitor is level-triggered: it raises its event at every control instant at
+which its predicate holds; the state machine acts on the first one.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Callable, Iterable
 
 DEFAULT_EQUAL_TOLERANCE = 1e-3  # [unit of the value] for EQUAL without a tolerance
 
@@ -59,3 +61,29 @@ class MonitorRuntime:
 
     def check(self, value: float) -> str | None:
         return self.event if self.comparison.holds(value) else None
+
+
+@dataclass(frozen=True)
+class CompositeRuntime:
+    """An ``all`` / ``any`` monitor: it holds when all / any of its members hold.
+
+    Its monitored value is 1.0 when it holds and 0.0 when not (never NaN: a member whose
+    value is not measured does not hold, as for any monitor).  ``combine`` takes the
+    members' truth values lazily, so ``all`` stops at the first member that fails and
+    ``any`` at the first that holds.
+    """
+
+    name: str
+    event: str
+    kind: str  # "all" or "any"
+    members: tuple["MonitorRuntime | CompositeRuntime", ...]
+
+    def combine(self, held: Iterable[bool]) -> bool:
+        return _COMBINE[self.kind](held)
+
+    def check(self, value: float) -> str | None:
+        """The event if the monitored value (1.0 or 0.0) says that the composite holds."""
+        return self.event if value == 1.0 else None
+
+
+_COMBINE: dict[str, Callable[[Iterable[bool]], bool]] = {"all": all, "any": any}

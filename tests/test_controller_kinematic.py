@@ -394,3 +394,153 @@ def test_auxiliary_level_is_solved_at_every_step(urdf, drawer, solver):
     assert run.faults == []
     dropped = [t for t, k in zip(run.t, run.levels_solved) if k < 2]
     assert dropped == []
+
+
+# ------------------------------------------------------------------------------------------
+# composite monitors: a state that waits for two conditions at once
+# ------------------------------------------------------------------------------------------
+ALIGNED_WITHIN = 0.01  # [rad] the grasp normal within 0.01 rad of antiparallel to the handle axis
+
+
+def _near(v) -> bool:
+    return v["grasp_to_handle"] < 0.002
+
+
+def _aligned(v) -> bool:
+    return v["grasp_handle_misalignment"] > np.pi - ALIGNED_WITHIN
+
+
+def _wait_for(kind: str):
+    """The drawer program whose approach ends on ``ready``: near (2 mm) <kind> aligned (0.01 rad)."""
+    data = json.loads(DRAWER.read_text())
+    data["monitors"].update(
+        near={"type": "expression", "expression": "grasp_to_handle", "comparison": "LESS", "upper": 0.002,
+              "event": "near"},
+        aligned={"type": "expression", "expression": "grasp_handle_misalignment", "comparison": "GREATER",
+                 "lower": np.pi - ALIGNED_WITHIN, "event": "aligned"},
+        ready={"type": kind, "monitors": ["near", "aligned"], "event": "ready"})
+    data["tasks"]["approach"]["monitors"] = ["ready"]
+    data["states"]["S.1"]["transitions"] = {"ready": "S.2"}
+    return program_from_data(data)
+
+
+def test_state_waits_for_both_a_distance_and_an_angle(urdf):
+    program = _wait_for("all")
+    run = run_loop(make_kinematics(urdf), program, t_max=15.0)
+    assert run.faults == []
+    tr = run.transition
+    assert tr is not None and (tr.source, tr.event, tr.target) == ("S.1", "ready", "S.2")
+    k = run.t.index(tr.t)
+    before = run.values[:k]
+    # the transition is at the first instant at which both hold ...
+    assert _near(run.values[k]) and _aligned(run.values[k])
+    assert not any(_near(v) and _aligned(v) for v in before)
+    # ... and one of them held long before it: the state really waited for the other
+    assert sum(_aligned(v) and not _near(v) for v in before) > 60
+    # the members' own events are not raised: the task lists only the composite
+    assert {e for events in run.events for e in events} == {"ready"}
+    assert all(events == ["ready"] for events in run.events[k:])
+
+
+def test_any_monitor_ends_the_state_on_the_first_condition(urdf):
+    run = run_loop(make_kinematics(urdf), _wait_for("any"), t_max=15.0)
+    tr = run.transition
+    assert tr is not None and tr.event == "ready"
+    k = run.t.index(tr.t)
+    assert _aligned(run.values[k]) and not _near(run.values[k])  # the angle comes first here
+    assert not any(_near(v) or _aligned(v) for v in run.values[:k])
+
+
+def _composite_controller(urdf, monitors: dict, task_monitors: list[str]):
+    data = json.loads(DRAWER.read_text())
+    data["monitors"].update(monitors)
+    data["tasks"]["approach"]["monitors"] = task_monitors
+    data["states"]["S.1"]["transitions"] = {}
+    for name in task_monitors:
+        data["states"]["S.1"]["transitions"][data["monitors"][name]["event"]] = "S.2"
+    program = program_from_data(data)
+    kin = make_kinematics(urdf)
+    set_q(kin, START)
+    ctrl = make_controller(kin, program, "daqp")
+    ctrl.check()
+    ctrl.new_step(np.zeros(kin.n))
+    ctrl.start_task("approach", 0.0)
+    return ctrl
+
+
+LATE = {"type": "external", "variable": "state_time", "comparison": "GREATER", "lower": 1.0, "event": "late"}
+CLOSE = {"type": "expression", "expression": "grasp_to_handle", "comparison": "LESS", "upper": 1.0,
+         "event": "close"}  # holds at START: the handle is 0.37 m away
+TOUCHING = {"type": "expression", "expression": "finger_distance", "comparison": "LESS", "upper": 1e-3,
+            "event": "touching"}  # does not hold at START: the fingers are open
+
+
+def test_composite_monitor_value_in_the_trace(urdf):
+    """monitored_value of a composite: 1.0 when it holds, 0.0 when not; an unmeasured member
+    (no state_time) holds nothing; the events follow the same values."""
+    ctrl = _composite_controller(urdf, {
+        "late": LATE, "close": CLOSE, "touching": TOUCHING,
+        "close_and_late": {"type": "all", "monitors": ["close", "late"], "event": "both"},
+        "late_or_touching": {"type": "any", "monitors": ["late", "touching"], "event": "either"},
+        "nested": {"type": "all", "monitors": ["late_or_touching", "close"], "event": "nested"},
+    }, ["close_and_late", "late_or_touching", "nested"])
+    expected = {  # state_time -> (close_and_late, late_or_touching, nested)
+        2.0: (1.0, 1.0, 1.0),
+        0.5: (0.0, 0.0, 0.0),
+        None: (0.0, 0.0, 0.0),  # not measured: NaN
+    }
+    for state_time, values in expected.items():
+        external = {} if state_time is None else {"state_time": state_time}
+        ctrl.new_step(np.zeros(ctrl.n))
+        events = ctrl.step(0.0, DT, external=external).events
+        got = []
+        for name in ("close_and_late", "late_or_touching", "nested"):
+            runtime = ctrl.monitor_runtime(name)
+            value = ctrl.monitored_value(runtime, external)
+            assert runtime.check(value) == (runtime.event if value == 1.0 else None)
+            got.append(value)
+        assert tuple(got) == values, state_time
+        assert events == [e for e, v in zip(("both", "either", "nested"), values) if v == 1.0]
+    # the members have their own values too (they are program monitors, traced as such)
+    assert ctrl.monitored_value(ctrl.monitor_runtime("close"), {}) == pytest.approx(0.3653, abs=1e-3)
+    assert np.isnan(ctrl.monitored_value(ctrl.monitor_runtime("late"), {}))
+
+
+def test_expressions_read_only_through_a_composite_are_batch_evaluated(urdf):
+    """The task's batch of expressions includes those of a composite's members."""
+    ctrl = _composite_controller(urdf, {
+        "touching": TOUCHING, "late": LATE,
+        "far": {"type": "expression", "expression": "grasp_to_initial_handle", "comparison": "GREATER",
+                "lower": 5.0, "event": "far"},
+        "far_or_late": {"type": "any", "monitors": ["far", "late"], "event": "e1"},
+        "outer": {"type": "all", "monitors": ["touching", "far_or_late"], "event": "e2"},
+    }, ["outer"])
+    index = ctrl._task_batch("approach").index
+    assert "grasp_to_initial_handle" in index and "finger_distance" in index
+    ctrl.new_step(np.zeros(ctrl.n))
+    value = ctrl.monitored_value(ctrl.monitor_runtime("far"), {})
+    ctrl.new_step(np.zeros(ctrl.n))
+    assert value == pytest.approx(ctrl.expression_value("grasp_to_initial_handle").value, abs=1e-12)
+
+
+def test_a_shared_member_is_evaluated_once_per_step(urdf, monkeypatch):
+    from controller import monitors
+
+    ctrl = _composite_controller(urdf, {
+        "late": LATE, "close": CLOSE,
+        "close_and_late": {"type": "all", "monitors": ["close", "late"], "event": "both"},
+        "late_or_close": {"type": "any", "monitors": ["late", "close"], "event": "either"},
+    }, ["close", "close_and_late", "late_or_close"])
+    calls = []
+    holds = monitors.Comparison.holds
+
+    def counted(self, x):
+        calls.append(self)
+        return holds(self, x)
+
+    monkeypatch.setattr(monitors.Comparison, "holds", counted)
+    ctrl.new_step(np.zeros(ctrl.n))
+    res = ctrl.step(0.0, DT, external={"state_time": 2.0})
+    assert res.events == ["close", "both", "either"]
+    comparisons = [ctrl.monitor_runtime(n).comparison for n in ("close", "late")]
+    assert sorted(map(id, calls)) == sorted(map(id, comparisons))  # each once

@@ -231,3 +231,31 @@ def test_same_seed_same_run_and_seeds_differ():
     assert a.trace == b.trace
     assert a.q_final == b.q_final
     assert a.trace[0][2:] != c.trace[0][2:]  # another handle pose
+
+
+# --- composite monitors through the runner ---------------------------------------------------
+
+def test_composite_monitors_in_a_run_and_its_trace():
+    """The runner reads a composite's value through the controller (1.0 / 0.0 in the trace)
+    and its event ends the state: "give_up" = late (0.1 s in the state) OR at the handle."""
+    d = json.loads(DRAWER.read_text())
+    d["monitors"].update(
+        late={"type": "external", "variable": "state_time", "comparison": "GREATER", "lower": 0.1,
+              "event": "late"},
+        give_up={"type": "any", "monitors": ["late", "at_handle"], "event": "give_up"},
+        never={"type": "all", "monitors": ["late", "at_handle"], "event": "never"})
+    d["tasks"]["approach"]["monitors"] = ["give_up", "never"]
+    d["states"]["S.1"]["transitions"] = {"give_up": "failure", "never": "S.2"}
+    res = run_program(program_from_data(d), RunConfig(robot="panda", seed=0), progress=lambda m: None)
+    col = {name: i for i, name in enumerate(res.trace_header)}
+    t = np.array([row[col["t"]] for row in res.trace])
+    give_up = np.array([row[col["monitor.give_up"]] for row in res.trace])
+    never = np.array([row[col["monitor.never"]] for row in res.trace])
+    late = np.array([row[col["monitor.late"]] for row in res.trace])
+    (tr,) = res.transitions
+    assert (tr["from"], tr["to"], tr["event"]) == ("S.1", "failure", "give_up")
+    assert tr["t"] == pytest.approx(t[t > 0.1][0], abs=1e-6)  # the first instant after 0.1 s
+    s1 = np.array([row[col["state"]] == "S.1" for row in res.trace])
+    np.testing.assert_array_equal(give_up[s1], (late[s1] > 0.1).astype(float))
+    np.testing.assert_array_equal(never, np.zeros(len(never)))  # far from the handle throughout
+    assert not res.success
