@@ -343,7 +343,8 @@ def _language_names(program) -> set[str]:
     for c in program.constraints.values():
         names.add(c.behaviour)
     for m in program.monitors.values():
-        names.add(m.variable)
+        if m.type not in ("all", "any"):  # a composite reads its members, which are here too
+            names.add(m.variable)
     for prim in program.primitives.values():
         frame = prim.object_frame
         if frame.startswith("robot/"):

@@ -71,11 +71,11 @@ def plot_expressions(path: Path, program: Program, header: list[str], rows: list
     fig, axes = plt.subplots(n_panels, 1, figsize=(10, 3.2 * n_panels), sharex=True, squeeze=False)
     axes = axes[:, 0]
 
-    # which expressions each state monitors
+    # which expressions each state monitors (through composite monitors too)
     monitored_in: dict[str, set[str]] = {}
     for sname, state in program.states.items():
         task = program.tasks[state.task]
-        for m in task.monitors:
+        for m in program.monitor_leaves(task.monitors):
             mon = program.monitors[m]
             if mon.type == "expression":
                 monitored_in.setdefault(mon.expression, set()).add(sname)

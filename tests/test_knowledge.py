@@ -263,6 +263,16 @@ def test_program_feasibility_of_a_hand_written_program(reasoner):
     assert reasoner.program_feasibility(program_from_data(json.loads(GOLDEN.read_text())), robot="pr2").feasible
 
 
+def test_program_feasibility_of_a_program_with_composite_monitors(reasoner):
+    """A composite monitor needs nothing of the robot itself: its members do."""
+    data = json.loads(GOLDEN.read_text())
+    data["monitors"]["ready"] = {"type": "all", "monitors": ["at_handle", "fingers_closed"], "event": "ready"}
+    data["tasks"]["approach"]["monitors"].append("ready")
+    program = program_from_data(data)
+    assert reasoner.program_feasibility(program, robot="panda").feasible
+    assert reasoner.program_feasibility(program, robot="pr2").feasible
+
+
 # ------------------------------------------------------------------------------ CLI
 def test_cli_feasible_exit_codes(capsys):
     assert main(["feasible", "open_drawer", "--robot", "panda"]) == 0
