@@ -222,6 +222,8 @@ class TaskController:
                 errors.append((f"constraints.{name}.expression",
                                f"joint {expr.joint!r} is not controlled on this robot "
                                f"(controlled: {', '.join(self.kin.controlled_joints)})"))
+            if c.behaviour == "position_limit" and isinstance(expr, lang.JointExpression):
+                errors += self._joint_range_errors(name, c, expr)
         for name, m in self.program.monitors.items():
             if isinstance(m, lang.ExpressionMonitor) and m.variable == "FORCE" and self.force_sensor is None:
                 errors.append((f"monitors.{name}.variable", "FORCE needs force measurement; this robot has none"))
@@ -240,6 +242,32 @@ class TaskController:
             self.new_step()
         if errors:
             raise lang.ProgramError(errors)
+
+    def _joint_range_errors(self, name: str, c, expr: lang.JointExpression) -> list[tuple[str, str]]:
+        """Numeric bounds of a joint position limit that lie outside the joint's own range.
+
+        On that robot such a bound either never binds (an upper bound above the joint's
+        upper limit) or asks for the impossible (an upper bound below its lower limit): both
+        say the program was written for another joint or another robot.  ``joint: "*"`` is
+        checked on every controlled joint.  (An uncontrolled or unknown joint has its own
+        error.)
+        """
+        joints = self.kin.controlled_joints if expr.joint == "*" else [expr.joint]
+        errors = []
+        for joint in joints:
+            k = self._ctrl_index.get(joint)
+            if k is None:
+                continue
+            lo, hi = self.kin.lower_limits[k], self.kin.upper_limits[k]
+            for side in ("lower", "upper"):
+                value = getattr(c, side)
+                if not isinstance(value, float) or lo <= value <= hi:
+                    continue
+                never_binds = value > hi if side == "upper" else value < lo
+                errors.append((f"constraints.{name}.{side}",
+                               f"{value} is outside {joint}'s range [{lo:.6g}, {hi:.6g}]: "
+                               + ("it would never bind" if never_binds else "no position of the joint meets it")))
+        return errors
 
     def _check_frame(self, frame: str, path: str, errors: list) -> None:
         try:

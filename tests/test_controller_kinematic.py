@@ -544,3 +544,51 @@ def test_a_shared_member_is_evaluated_once_per_step(urdf, monkeypatch):
     assert res.events == ["close", "both", "either"]
     comparisons = [ctrl.monitor_runtime(n).comparison for n in ("close", "late")]
     assert sorted(map(id, calls)) == sorted(map(id, comparisons))  # each once
+
+
+# ------------------------------------------------------------------------------------------
+# joint limits outside the joint's own range
+# ------------------------------------------------------------------------------------------
+def _check_errors(urdf, constraints: dict) -> list[tuple[str, str]]:
+    data = json.loads(DRAWER.read_text())
+    data["expressions"].update(elbow={"type": "joint", "joint": "panda_joint4"})
+    data["constraints"].update(constraints)
+    kin = make_kinematics(urdf)
+    set_q(kin, START)
+    try:
+        make_controller(kin, program_from_data(data), "daqp").check()
+    except ProgramError as exc:
+        return exc.errors
+    return []
+
+
+@pytest.mark.parametrize("bounds,expected", [
+    ({"upper": 5.0}, ("upper", "5.0 is outside panda_joint4's range [-3.0718, -0.0698]: it would never bind")),
+    ({"lower": -3.5}, ("lower", "-3.5 is outside panda_joint4's range [-3.0718, -0.0698]: it would never bind")),
+    ({"lower": "limit", "upper": -3.5},
+     ("upper", "-3.5 is outside panda_joint4's range [-3.0718, -0.0698]: no position of the joint meets it")),
+    ({"lower": 0.5}, ("lower", "0.5 is outside panda_joint4's range [-3.0718, -0.0698]: no position of the joint meets it")),
+], ids=["upper_never_binds", "lower_never_binds", "upper_impossible", "lower_impossible"])
+def test_joint_limit_outside_the_joints_range_is_reported(urdf, bounds, expected):
+    side, msg = expected
+    errors = _check_errors(urdf, {
+        "elbow_limit": {"expression": "elbow", "behaviour": "position_limit", **bounds},
+        # and only that one: bounds inside the range, or at its ends, are fine ...
+        "elbow_inside": {"expression": "elbow", "behaviour": "position_limit", "lower": -2.0, "upper": -1.0},
+        "elbow_at_its_limits": {"expression": "elbow", "behaviour": "position_limit",
+                                "lower": -3.0718, "upper": -0.0698},
+        # ... and velocities are not positions: only position_limit bounds are checked
+        "elbow_speed": {"expression": "elbow", "behaviour": "velocity_limit", "lower": -5.0, "upper": 5.0},
+    })
+    assert errors == [(f"constraints.elbow_limit.{side}", msg)]
+
+
+def test_star_joint_limit_is_checked_on_every_controlled_joint(urdf):
+    errors = _check_errors(urdf, {"arm_box": {"expression": "joints", "behaviour": "position_limit",
+                                              "lower": -1.8, "upper": "limit"}})
+    kin = make_kinematics(urdf)
+    outside = [j for j, lo in zip(kin.controlled_joints, kin.lower_limits) if -1.8 < lo]
+    assert outside == ["panda_joint2", "panda_joint6", "panda_finger_joint1"]
+    assert errors == [("constraints.arm_box.lower", f"-1.8 is outside {j}'s range [{lo:.6g}, {hi:.6g}]: it would never bind")
+                      for j, lo, hi in zip(kin.controlled_joints, kin.lower_limits, kin.upper_limits) if j in outside]
+    assert errors[0][1] == "-1.8 is outside panda_joint2's range [-1.7628, 1.7628]: it would never bind"
