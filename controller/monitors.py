@@ -76,7 +76,7 @@ class CompositeRuntime:
     name: str
     event: str
     kind: str  # "all" or "any"
-    members: tuple["MonitorRuntime | CompositeRuntime", ...]
+    members: tuple[MonitorRuntime | CompositeRuntime, ...]
 
     def combine(self, held: Iterable[bool]) -> bool:
         return _COMBINE[self.kind](held)
