@@ -204,7 +204,7 @@ class TaskController:
             self._check_frame(prim.object_frame, f"primitives.{name}.object_frame", errors)
         for name, expr in self.program.expressions.items():
             if isinstance(expr, lang.JointExpression):
-                if expr.joint != "*" and expr.joint not in self.kin.joint_names:
+                if expr.joint != "*" and expr.joint not in self.kin.joint_names and expr.joint not in self.kin.base_dofs:
                     errors.append((f"expressions.{name}.joint",
                                    f"the robot has no joint {expr.joint!r}"))
                 continue
@@ -318,7 +318,7 @@ class TaskController:
             k = self._ctrl_index.get(joint)
             J = np.zeros(self.n)
             if k is None:
-                value = self.kin.joint_positions()[joint]
+                value = self.kin.variable_value(joint)
             else:
                 value = float(self.kin.q_ctrl[k])
                 J[k] = 1.0

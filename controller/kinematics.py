@@ -1,20 +1,39 @@
 """Robot kinematics for the controller (pinocchio).
 
-The controller's variables are the velocities of the *controlled* joints of a robot
-description (an arm and the master joint of its gripper, say).  Every other joint of the
-URDF is held where the simulation keeps it; *mimic* joints (a parallel gripper's second
-finger) follow their master, so their effect is folded into the master's Jacobian column:
+The controller's variables are the velocities of the robot's *base* (when it moves) and of
+its *controlled* joints (arms, legs, torso, the master joint of its gripper).  Every other
+joint of the URDF is held where the simulation keeps it; *mimic* joints (a parallel
+gripper's second finger) follow their master, so their effect is folded into the master's
+Jacobian column:
 
     v_full = S · q̇_ctrl,   S[v(master), k] = 1,   S[v(mimic), k] = multiplier,
 
 and every frame Jacobian handed to the expressions is J_ctrl = J_full · S (6 × n_ctrl,
 LOCAL_WORLD_ALIGNED, see :mod:`controller.frames`).
 
+Bases (``base=``):
+
+* ``fixed``: the URDF root is placed in the world once (``base_position``, ``base_yaw``);
+* ``planar``: pinocchio's planar root joint, configuration (x, y, cos θ, sin θ), velocity
+  (v_x, v_y, ω_z) in the *base* frame: the variables ``base_x``, ``base_y``, ``base_yaw``
+  (a wheeled base; a differential drive keeps ``base_y``'s velocity at zero);
+* ``floating``: pinocchio's free-flyer, configuration (position, quaternion), velocity
+  (v, ω) in the base frame: ``base_x`` … ``base_yaw`` (a humanoid; the base moves only
+  through its feet, so a program holds the soles).
+
+nq ≠ nv for both: the configuration is updated by :meth:`RobotKinematics.set_base_pose`
+(from the simulation) or integrated on the configuration space (:meth:`integrate`,
+``pin.integrate``).  The position of a base variable (a joint expression on it) is the
+world x, y, z and the roll, pitch, yaw of the base.
+
+``robot/com`` is the centre of mass: position, identity axes, the CoM Jacobian.
+
 Joints are mapped to the simulator by URDF name, never by order; continuous joints are one
 angle outside and (cos, sin) inside pinocchio.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Mapping, Sequence
 
@@ -41,31 +60,47 @@ def _rpy_matrix(rpy) -> np.ndarray:
     return pin.rpy.rpyToMatrix(*map(float, rpy))
 
 
-class RobotKinematics:
-    """A fixed-base pinocchio model placed in the world, seen through its controlled joints.
+BASE_KINDS = ("fixed", "planar", "floating")
+BASE_DOFS = {"fixed": (), "planar": ("base_x", "base_y", "base_yaw"),
+             "floating": ("base_x", "base_y", "base_z", "base_roll", "base_pitch", "base_yaw")}
 
-    ``base_position`` / ``base_yaw`` place the URDF root in the world.  ``aliases`` adds
-    generic frames (``tool``, ``finger_left``, ...) that programs name as ``robot/<alias>``.
+
+class RobotKinematics:
+    """A pinocchio model in the world, seen through its base and controlled joints (see the
+    module docstring).
+
+    ``base_position`` / ``base_yaw`` place a fixed base's URDF root in the world (a moving
+    base starts there).  ``aliases`` adds generic frames (``tool``, ``finger_left``, ...)
+    that programs name as ``robot/<alias>``.  ``base_velocity_limits`` bound the base
+    variables in :attr:`velocity_limits`.
     """
 
     def __init__(self, urdf_path: str, *, controlled_joints: Sequence[str],
                  mimic: Mapping[str, tuple[str, float, float]] | None = None,
                  aliases: Mapping[str, FrameAlias] | None = None,
-                 base_position=(0.0, 0.0, 0.0), base_yaw: float = 0.0):
+                 base: str = "fixed", base_position=(0.0, 0.0, 0.0), base_yaw: float = 0.0,
+                 base_velocity_limits: Sequence[float] | None = None):
+        if base not in BASE_KINDS:
+            raise KinematicsError(f"unknown base kind {base!r} (known: {', '.join(BASE_KINDS)})")
+        root = {"fixed": None, "planar": pin.JointModelPlanar, "floating": pin.JointModelFreeFlyer}[base]
         try:
-            self.model = pin.buildModelFromUrdf(str(urdf_path))
+            self.model = (pin.buildModelFromUrdf(str(urdf_path)) if root is None
+                          else pin.buildModelFromUrdf(str(urdf_path), root()))
         except (RuntimeError, ValueError) as exc:
             raise KinematicsError(f"cannot build a pinocchio model from {urdf_path}: {exc}") from None
         model = self.model
-        base = pin.SE3(_rpy_matrix((0.0, 0.0, base_yaw)), np.asarray(base_position, float))
-        # Put the base placement into the model so that data.oMf is in the world frame.
-        for j in range(1, model.njoints):
-            if model.parents[j] == 0:
-                model.jointPlacements[j] = base * model.jointPlacements[j]
-        for f in model.frames:
-            if f.parentJoint == 0:
-                f.placement = base * f.placement
-        self.base_placement = base
+        self.base_kind = base
+        self.base_dofs: tuple[str, ...] = BASE_DOFS[base]
+        placement = pin.SE3(_rpy_matrix((0.0, 0.0, base_yaw)), np.asarray(base_position, float))
+        if base == "fixed":
+            # Put the base placement into the model so that data.oMf is in the world frame.
+            for j in range(1, model.njoints):
+                if model.parents[j] == 0:
+                    model.jointPlacements[j] = placement * model.jointPlacements[j]
+            for f in model.frames:
+                if f.parentJoint == 0:
+                    f.placement = placement * f.placement
+        self.base_placement = placement
 
         self.aliases = dict(aliases or {})
         for alias, spec in self.aliases.items():
@@ -77,11 +112,13 @@ class RobotKinematics:
                                      parent.placement * offset, pin.FrameType.OP_FRAME))
         self.data = model.createData()
 
-        # 1-dof joints by name (everything the simulator sees as a movable joint)
+        # 1-dof joints by name (everything the simulator sees as a movable joint); the root
+        # joint of a moving base is handled apart (set_base_pose)
         self.joint_names: list[str] = []
         self._q_slot: dict[str, tuple[int, bool]] = {}  # name -> (idx_q, continuous)
         self._v_index: dict[str, int] = {}
-        for j in range(1, model.njoints):
+        first = 1 if base == "fixed" else 2
+        for j in range(first, model.njoints):
             jm = model.joints[j]
             if jm.nv != 1:
                 raise KinematicsError(f"joint {model.names[j]!r} has {jm.nv} dof; only 1-dof joints are supported")
@@ -89,9 +126,14 @@ class RobotKinematics:
             self.joint_names.append(name)
             self._q_slot[name] = (jm.idx_q, jm.nq == 2)
             self._v_index[name] = jm.idx_v
+        for k, name in enumerate(self.base_dofs):  # the root's velocity components
+            self._v_index[name] = k
 
         self.mimic = dict(mimic or {})
-        self.controlled_joints = list(controlled_joints)
+        for name in controlled_joints:
+            if name in self.base_dofs:
+                raise KinematicsError(f"{name!r} names a base variable, not a joint")
+        self.controlled_joints = list(self.base_dofs) + list(controlled_joints)
         for name in list(self.controlled_joints) + list(self.mimic) + [m[0] for m in self.mimic.values()]:
             if name not in self._v_index:
                 raise KinematicsError(f"the URDF has no movable joint {name!r}")
@@ -116,27 +158,36 @@ class RobotKinematics:
             self._S[v_idx, k] += mult
 
         lo, hi = model.lowerPositionLimit, model.upperPositionLimit
-        self.lower_limits = np.array([lo[self._q_slot[j][0]] for j in self.controlled_joints])
-        self.upper_limits = np.array([hi[self._q_slot[j][0]] for j in self.controlled_joints])
-        for k, j in enumerate(self.controlled_joints):
+        nb = len(self.base_dofs)
+        joints = self.controlled_joints[nb:]
+        self.lower_limits = np.array([-np.inf] * nb + [lo[self._q_slot[j][0]] for j in joints])
+        self.upper_limits = np.array([np.inf] * nb + [hi[self._q_slot[j][0]] for j in joints])
+        for k, j in enumerate(joints, nb):
             if self._q_slot[j][1]:  # continuous: no position limit
                 self.lower_limits[k], self.upper_limits[k] = -np.inf, np.inf
-        self.velocity_limits = np.array([model.velocityLimit[self._v_index[j]] for j in self.controlled_joints])
+        base_limits = list(base_velocity_limits) if base_velocity_limits is not None else [10.0] * nb
+        if len(base_limits) != nb:
+            raise KinematicsError(f"a {base} base has {nb} velocity limits, not {len(base_limits)}")
+        self.velocity_limits = np.array(base_limits + [model.velocityLimit[self._v_index[j]] for j in joints])
 
         self.q = pin.neutral(model)
         self._angle: dict[str, float] = {}  # continuous joints: the angle as given
         self.q_ctrl = np.zeros(n)  # controlled joint positions [rad or m]
         # per-step copies as one gather: the controlled joints that are not continuous
         # (k in q_ctrl, index in q); continuous ones are read from _angle
-        plain = [(k, self._q_slot[j][0]) for k, j in enumerate(self.controlled_joints) if not self._q_slot[j][1]]
+        plain = [(k, self._q_slot[j][0]) for k, j in enumerate(joints, nb) if not self._q_slot[j][1]]
         self._plain_k = np.array([k for k, _ in plain], dtype=int)
         self._plain_q = np.array([i for _, i in plain], dtype=int)
-        self._continuous_ctrl = [(k, j) for k, j in enumerate(self.controlled_joints) if self._q_slot[j][1]]
+        self._continuous_ctrl = [(k, j) for k, j in enumerate(joints, nb) if self._q_slot[j][1]]
         # q slots of a name order that set_ordered_positions has seen with no continuous joint
         self._plain_orders: dict[tuple, np.ndarray | None] = {}
         self._oMf = self.data.oMf  # the frame placements (a view of data, bound once)
         self._frame_ids: dict[str, int] = {}
         self._updated = False
+        self._com = None
+        self._base_yaw: float | None = None
+        if base != "fixed":
+            self.set_base_pose(base_position, _rpy_matrix((0.0, 0.0, base_yaw)))
 
     # --- state ---------------------------------------------------------------------------
 
@@ -176,14 +227,81 @@ class RobotKinematics:
         self.q_ctrl[self._plain_k] = self.q[self._plain_q]
         for k, name in self._continuous_ctrl:
             self.q_ctrl[k] = self._angle.get(name, 0.0)
+        if self.base_dofs:
+            self.q_ctrl[:len(self.base_dofs)] = self._base_coordinates()
         pin.computeJointJacobians(self.model, self.data, self.q)  # also runs forward kinematics
         pin.updateFramePlacements(self.model, self.data)
+        self._com = None
         self._updated = True
+
+    # --- a moving base ------------------------------------------------------------------------
+
+    def set_base_pose(self, position, rotation, *, refresh: bool = True) -> None:
+        """Place a moving base: world position [m] and rotation (3 × 3) of the URDF root
+        (a planar base keeps x, y and the yaw).  ``refresh=False`` defers the kinematics
+        update to the next joint update (one forward pass per control step)."""
+        if self.base_kind == "fixed":
+            raise KinematicsError("a fixed base is placed once, in the constructor")
+        R = np.asarray(rotation, float)
+        if self.base_kind == "planar":
+            yaw = math.atan2(R[1, 0], R[0, 0])
+            self.q[:4] = (position[0], position[1], math.cos(yaw), math.sin(yaw))
+            self._base_yaw = self._unwrapped(yaw)
+        else:
+            self.q[:3] = position
+            self.q[3:7] = pin.Quaternion(R).coeffs()  # (x, y, z, w), pinocchio's order
+            self._base_yaw = self._unwrapped(math.atan2(R[1, 0], R[0, 0]))
+        if refresh:
+            self._refresh()
+
+    def _unwrapped(self, yaw: float) -> float:
+        """The base yaw continued from the previous one (no jump of 2π at ±π)."""
+        if self._base_yaw is None:
+            return yaw
+        return self._base_yaw + math.remainder(yaw - self._base_yaw, 2 * math.pi)
+
+    def base_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """World position and rotation of the URDF root."""
+        if self.base_kind == "fixed":
+            return self.base_placement.translation.copy(), self.base_placement.rotation.copy()
+        M = self.data.oMi[1]
+        return M.translation.copy(), M.rotation.copy()
+
+    def _base_coordinates(self) -> np.ndarray:
+        """x, y, yaw (planar) or x, y, z, roll, pitch, yaw (floating) of the base."""
+        if self.base_kind == "planar":
+            return np.array([self.q[0], self.q[1], self._base_yaw])
+        rpy = pin.rpy.matrixToRpy(pin.Quaternion(self.q[6], *self.q[3:6]).toRotationMatrix())
+        return np.array([*self.q[:3], rpy[0], rpy[1], self._base_yaw])
+
+    def integrate(self, qdot: np.ndarray, dt: float) -> None:
+        """Move the configuration by the controlled velocities ``qdot`` for ``dt`` seconds
+        (on the configuration space: ``pin.integrate``), as a perfect robot would."""
+        v = self._S.dot(np.asarray(qdot, float)) * dt
+        for k, name in self._continuous_ctrl:
+            self._angle[name] = self._angle.get(name, 0.0) + float(qdot[k]) * dt
+        for name, (master, mult, _off) in self.mimic.items():
+            if self._q_slot[name][1]:
+                self._angle[name] = self._angle.get(name, 0.0) + mult * float(qdot[self.controlled_joints.index(master)]) * dt
+        self.q = pin.integrate(self.model, self.q, v)
+        if self.base_kind == "planar":
+            self._base_yaw = self._unwrapped(math.atan2(self.q[3], self.q[2]))
+        elif self.base_kind == "floating":
+            R = pin.Quaternion(self.q[6], *self.q[3:6]).toRotationMatrix()
+            self._base_yaw = self._unwrapped(math.atan2(R[1, 0], R[0, 0]))
+        self._refresh()
 
     def joint_positions(self) -> dict[str, float]:
         """All 1-dof joint values by URDF name (continuous joints as an angle)."""
         return {name: self._angle.get(name, 0.0) if continuous else float(self.q[idx])
                 for name, (idx, continuous) in self._q_slot.items()}
+
+    def variable_value(self, name: str) -> float:
+        """The position of a controlled variable or joint: a base variable's world
+        coordinate (module docstring) or a joint's value."""
+        if name in self.base_dofs:
+            return float(self._base_coordinates()[self.base_dofs.index(name)])
+        return self.joint_positions()[name]
 
     # --- frames --------------------------------------------------------------------------
 
@@ -202,10 +320,20 @@ class RobotKinematics:
         """Pose and controlled-joint Jacobian of a robot frame at the last set configuration."""
         if not self._updated:
             raise KinematicsError("set the joint positions before asking for frames")
+        if name == "robot/com":
+            return self._com_state()
         fid = self.frame_id(name)
         T = self._oMf[fid].homogeneous  # a fresh 4 x 4 copy: one call instead of two copies
         J = pin.getFrameJacobian(self.model, self.data, fid, pin.LOCAL_WORLD_ALIGNED)
         return FrameState(T[:3, 3], T[:3, :3], self.reduce_jacobian(J), ZERO_TWIST)
+
+    def _com_state(self) -> FrameState:
+        if self._com is None:
+            Jc = pin.jacobianCenterOfMass(self.model, self.data, False)  # on the current kinematics
+            J = np.zeros((6, self.n))
+            J[:3] = self.reduce_jacobian(Jc)
+            self._com = FrameState(self.data.com[0].copy(), np.eye(3), J, ZERO_TWIST)
+        return self._com
 
     def reduce_jacobian(self, J_full: np.ndarray) -> np.ndarray:
         """J_full · S: columns of the controlled joints, mimic joints folded into their master."""
