@@ -28,7 +28,7 @@ from typing import Iterable, Optional
 from ontology.kb import KnowledgeBase, KnowledgeBaseError, UnknownNameError
 
 __all__ = ["Reasoner", "Feasibility", "ActionVerdict", "PrologUnavailableError",
-           "InfeasibleTaskError", "RULES_FILE", "render_chain"]
+           "InfeasibleTaskError", "RULES_FILE", "render_chain", "merge_platform"]
 
 RULES_FILE = Path(__file__).resolve().parent / "robohow.pl"
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
@@ -310,8 +310,9 @@ class Reasoner:
         :meth:`actions`' names), the program of that action alone (one state).
 
         Raises :class:`InfeasibleTaskError` when the robot cannot do the task (unless
-        ``check`` is false).  The robot's frames are the generic ``robot/...`` aliases
-        every simulated robot defines, so the program itself does not depend on it.
+        ``check`` is false).  The task's templates use the generic ``robot/...`` frames every
+        platform defines; the robot enters through its own safety constraints, added to
+        every task (:meth:`with_platform`).
         """
         if check:
             verdict = self.feasibility(task, robot=robot, obj=obj)
@@ -323,7 +324,23 @@ class Reasoner:
         if action is not None:
             names = [a["name"] for a in self.actions(task, obj=obj or None)["actions"]]
             self._check(action, set(names), f"action of {task}")
-        return self._json(f"robohow:spec_json({_atom(task)}, {_atom(obj)}, {_atom(action or '')}, J)")
+        program = self._json(f"robohow:spec_json({_atom(task)}, {_atom(obj)}, {_atom(action or '')}, J)")
+        return self.with_platform(program, robot=robot)
+
+    def platform_fragment(self, robot: str) -> dict:
+        """The platform's own safety constraints (rh:hasSafetyTemplate of the platform and its
+        components) as a program fragment: primitives, expressions, constraints, ``levels``
+        (constraint names by level), monitors and ``failure_events``."""
+        self._check(robot, self._robots, "robot")
+        return self._json(f"robohow:platform_spec_json({_atom(robot)}, J)")
+
+    def with_platform(self, program: dict, *, robot: str) -> dict:
+        """``program`` (a program's data) with the platform's safety constraints in every task
+        (at their levels) and its monitors in every task, their events going to the program's
+        first failure state in every state: a hand-written program cannot switch a robot's
+        balance off.  Raises :class:`KnowledgeBaseError` when a name of the fragment is taken
+        in the program by something else."""
+        return merge_platform(program, self.platform_fragment(robot))
 
     def program_feasibility(self, program, *, robot: str) -> Feasibility:
         """What a hand-written program (a :class:`controller.language.Program`) needs of
@@ -334,6 +351,36 @@ class Reasoner:
         listing = "[" + ", ".join(_atom(n) for n in names) + "]"
         data = self._json(f"robohow:program_feasibility_json({_atom(robot)}, {listing}, J)")
         return Feasibility.from_json({**data, "task": program.name, "object": ""})
+
+
+def merge_platform(program: dict, fragment: dict) -> dict:
+    """See :meth:`Reasoner.with_platform` (merging twice gives the same program)."""
+    out = json.loads(json.dumps(program))  # a deep copy
+    clashes = []
+    for key in ("primitives", "expressions", "constraints", "monitors"):
+        section = out.setdefault(key, {})
+        for name, value in fragment.get(key, {}).items():
+            if name in section and section[name] != value:
+                clashes.append(f"{key}.{name}")
+            section[name] = value
+    if clashes:
+        raise KnowledgeBaseError(f"the program already uses {', '.join(clashes)} for something else than "
+                                 f"{fragment.get('robot', 'the platform')}'s safety constraints")
+    levels = fragment.get("levels", {})
+    monitors = list(fragment.get("monitors", {}))
+    for task in out.get("tasks", {}).values():
+        for level, names in levels.items():
+            if names:
+                current = task.setdefault(level, [])
+                current.extend(n for n in names if n not in current)
+        mons = task.setdefault("monitors", [])
+        mons.extend(m for m in monitors if m not in mons)
+    failure = (out.get("failure") or ["failure"])[0]
+    for state in out.get("states", {}).values():
+        transitions = state.setdefault("transitions", {})
+        for event in fragment.get("failure_events", []):
+            transitions.setdefault(event, failure)
+    return out
 
 
 def _language_names(program) -> set[str]:

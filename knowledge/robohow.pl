@@ -36,6 +36,7 @@
             actions_json/3,            % +Task, +Object, -JSONString
             spec_json/3,               % +Task, +Object, -JSONString
             spec_json/4,               % +Task, +Object, +Action ('' for all), -JSONString
+            platform_spec_json/2,      % +Robot, -JSONString
             program_feasibility_json/3 % +Robot, +LanguageNames, -JSONString
           ]).
 :- use_module(library(semweb/rdf11)).
@@ -676,3 +677,41 @@ language_thing(N, X) :-
         atomic_list_concat(['{object}', Value], '/', Pattern), atom_string(Pattern, PS),
         rdf(X, rh:languageName, PS^^_)
     ).
+
+% ------------------------------------------------------------------------------------------
+% a platform's own safety constraints: what every program it runs includes
+% ------------------------------------------------------------------------------------------
+%!  platform_template(+Robot, -Template) is nondet.
+%   The templates of the platform (rh:hasSafetyTemplate of the platform or of one of its
+%   components; HermiT puts a class's template on each of its components).
+platform_template(R, Tpl) :-
+    (   triple(R, rh:hasSafetyTemplate, Tpl)
+    ;   triple(R, rh:hasComponent, C), triple(C, rh:hasSafetyTemplate, Tpl)
+    ).
+
+%!  platform_spec_json(+Robot, -JSON) is det.
+%   The platform's templates as a program fragment: primitives, expressions, constraints
+%   with the level of each, and monitors whose events end a program in failure
+%   (knowledge/reasoner.py merges it into every task and state of a program).  Their roles
+%   are robot frames and the world only: no object is bound.
+platform_spec_json(RobotN, JSON) :-
+    iri(RobotN, R),
+    findall(T, platform_template(R, T), Ts0), sort(Ts0, Tpls),
+    findall(C, ( member(Tpl, Tpls), triple(Tpl, rh:hasConstraint, C) ), Cs0), sorted_by_order(Cs0, Cs1),
+    list_to_set(Cs1, Cs),
+    findall(M, ( member(Tpl, Tpls), triple(Tpl, rh:hasMonitor, M) ), Ms0), sorted_by_order(Ms0, Ms1),
+    list_to_set(Ms1, Ms),
+    maplist(constraint_entry, Cs, CEs, CExprs),
+    maplist(monitor_entry(''), Ms, MEs, MExprLists),
+    append([CExprs|MExprLists], Es0), list_to_set(Es0, Es),
+    foldl(add_expression([]), Es, []-[], ExprPairs-PrimPairs),
+    unique_entries(PrimPairs, Prims), unique_entries(ExprPairs, Exprs),
+    unique_entries(CEs, Cons), unique_entries(MEs, Mons),
+    findall(Lv=Names,
+            ( member(Lv, [safety, primary, auxiliary]),
+              findall(CN, ( member(X, Cs), triple(X, rh:level, LI), lang_name(LI, Lv), program_name(X, CN) ), Names) ),
+            Levels),
+    findall(Ev, ( member(M, Ms), lit(M, rh:event, Ev) ), Events),
+    findall(TN, ( member(Tpl, Tpls), name_of(Tpl, TN) ), TplNames),
+    to_json(json([robot=RobotN, templates=TplNames, primitives=json(Prims), expressions=json(Exprs),
+                  constraints=json(Cons), monitors=json(Mons), levels=json(Levels), failure_events=Events]), JSON).

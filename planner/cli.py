@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 from controller.language import ProgramError, json_schema, load_program
-from planner.console import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERNAL, EXIT_OK, CommandError
+from planner.console import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_OK, CommandError
 from planner.console import err as _err
 from planner.console import report_program_errors as _report
 
@@ -36,42 +36,59 @@ def cmd_schema(args) -> int:
 
 def cmd_run(args) -> int:
     from planner import outputs
-    from planner.kb_cli import resolve_run
-    from planner.runner import RunConfig, RunError, run_program
+    from planner.kb_cli import open_reasoner
+    from planner.plan import resolve_run
+    from planner.runner import RunConfig, RunError, simulate
 
-    code, program, details = resolve_run(args)
-    if code is not None:
-        return code
-    program_path = details["program_source"]
-    label = f"{details['task']}-{details['object']}"
+    reasoner = open_reasoner(args)
+    plan = resolve_run(args, reasoner)
+    if isinstance(plan, int):
+        return plan
+    label = f"{plan.task}-{plan.object}"
     out = Path(args.out) if args.out else Path("runs") / f"{label}-{args.robot}-seed{args.seed}-{time.strftime('%Y%m%d-%H%M%S')}"
-    if not _creatable(out):
-        _err(f"cannot create output directory {out}")
+    problem = outputs.output_problem(out, overwrite=args.overwrite)
+    if problem:
+        _err(problem)
         return EXIT_BAD_INPUT
-    cfg = RunConfig(scene="drawer", robot=args.robot, seed=args.seed, gui=args.gui, video=args.video,
-                    solver=args.solver, chest_model=details["chest_model"], scene_name=details["scene_name"])
+    cfg = RunConfig(robot=args.robot, object=plan.object, seed=args.seed, placement=args.placement, gui=args.gui,
+                    video=args.video, solver=args.solver, max_sim_time=args.max_time)
     try:
-        result = run_program(program, cfg, progress=None if not args.quiet else (lambda m: None))
+        with outputs.interruptible():
+            result = simulate(plan.program, plan.platform, plan.models, cfg, kinds=plan.kinds,
+                              anchor_role=plan.anchor_role,
+                              progress=None if not args.quiet else (lambda m: None))
     except RunError as exc:
         _err(str(exc))
         return EXIT_BAD_INPUT
     try:
-        out.mkdir(parents=True, exist_ok=True)
+        outputs.prepare(out, overwrite=args.overwrite)
     except OSError as exc:
         _err(f"cannot create output directory {out}: {exc.strerror or exc}")
         return EXIT_BAD_INPUT
+    world = None
+    if plan.goal is not None:
+        met = plan.goal.met(result.scene_values)
+        world = {"goal": plan.goal.text, "value": result.scene_values.get(plan.goal.value), "met": met}
+    success = result.success and (world is None or bool(world["met"])) and not result.interrupted
     summary = {
-        "success": result.success,
-        "task": details["task"],
-        "object": details["object"],
+        "success": success,
+        "robot_success": result.success,
+        "world": world,
+        "interrupted": result.interrupted,
+        "task": plan.task,
+        "object": plan.object,
         "robot": args.robot,
         "seed": args.seed,
-        "program": program_path,
-        "feasibility": details["feasibility"],
+        "placement": args.placement,
+        "program": plan.program_source,
+        "program_name": plan.program.name,
+        "feasibility": plan.feasibility,
         "final_state": result.final_state,
         "sim_time_s": result.sim_time_s,
+        "sim_time_budget_s": result.budget_s,
         "wall_time_s": result.wall_time_s,
         "transitions": result.transitions,
+        "scene": result.scene,
         "q_final": result.q_final,
         "scene_values": result.scene_values,
         "solver": args.solver,
@@ -82,33 +99,42 @@ def cmd_run(args) -> int:
         "steps_with_lower_level_dropped": result.truncated_steps,
     }
     outputs.write_summary(out / "summary.json", summary)
-    if details["program_data"] is not None:  # the program the knowledge base emitted, as run
-        (out / "program.json").write_text(json.dumps(details["program_data"], indent=2) + "\n")
+    (out / "program.json").write_text(json.dumps(plan.program_data, indent=2) + "\n")  # the program as run
     outputs.write_trace(out / "trace.csv", result.trace_header, result.trace)
-    outputs.plot_expressions(out / "expressions.png", program, result.trace_header, result.trace,
-                             result.transitions, f"{program.name} on {args.robot}, {details['object']} seed {args.seed}")
+    outputs.plot_expressions(out / "expressions.png", plan.program, result.trace_header, result.trace,
+                             result.transitions, f"{plan.program.name} on {args.robot}, {plan.object} seed {args.seed}")
     if args.video:
         outputs.write_gif(out / "run.gif", result.frames)
-    path = " -> ".join([program.initial] + [tr["to"] for tr in result.transitions])
-    verdict = "SUCCESS" if result.success else "FAILURE"
+    path = " -> ".join([plan.program.initial] + [tr["to"] for tr in result.transitions])
+    verdict = "SUCCESS" if success else ("INTERRUPTED" if result.interrupted else "FAILURE")
     print(f"{verdict}: {path} in {result.sim_time_s:.2f} s simulated ({result.wall_time_s:.1f} s wall)")
-    for k, v in result.scene_values.items():
-        print(f"  {k} = {v:.4f}")
-    files = ["summary.json"] + (["program.json"] if details["program_data"] is not None else []) + [
-        "trace.csv", "expressions.png"] + (["run.gif"] if args.video else [])
+    if world is not None:
+        print(f"  world: {world['goal']}: measured {world['value']:.4f} -> {'met' if world['met'] else 'NOT met'}"
+              if world["value"] is not None else f"  world: {world['goal']}: not measured")
+        if result.success and not world["met"]:
+            print("  the robot's monitors said it succeeded, but the world says the goal is not reached")
+    for k, v in sorted(result.scene_values.items()):
+        if not k.startswith("robot/"):
+            print(f"  {k} = {v:.4f}")
+    files = ["summary.json", "program.json", "trace.csv", "expressions.png"] + (["run.gif"] if args.video else [])
     print(f"outputs in {out}/ ({', '.join(files)})")
-    return EXIT_OK if result.success else EXIT_FAILED
+    if result.interrupted:
+        return EXIT_INTERRUPTED
+    return EXIT_OK if success else EXIT_FAILED
 
 
-def _creatable(path: Path) -> bool:
-    """Whether ``path`` exists as a writable directory or could be created (checked before a
-    run, created after it, so that bad input leaves no empty directory behind)."""
-    import os
+def _seconds(text: str) -> float:
+    import math
 
-    p = path.resolve()
-    while not p.exists():
-        p = p.parent
-    return p.is_dir() and os.access(p, os.W_OK | os.X_OK)
+    from planner.runner import MAX_SIM_TIME
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number of seconds: {text}") from None
+    if not (math.isfinite(value) and 0 < value <= MAX_SIM_TIME):
+        raise argparse.ArgumentTypeError(f"a time budget is in (0, {MAX_SIM_TIME:g}] s, not {text}")
+    return value
 
 
 def _seed(text: str) -> int:
@@ -142,7 +168,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run even when the knowledge base says the robot cannot (the simulation may "
                    "measure what the real robot does not)")
     r.add_argument("--seed", type=_seed, default=0, help="scene randomisation seed, ≥ 0 (default 0)")
-    r.add_argument("--out", help="output directory (default runs/<task>-<object>-<robot>-seed<N>-<time>)")
+    r.add_argument("--placement", choices=("near", "far"), default="near",
+                   help="near: the object in the robot's reach (default); far: 1.5-3 m away, the robot goes there first")
+    r.add_argument("--max-time", type=_seconds, default=None, metavar="S",
+                   help="simulated-time budget [s] (default: the sum of the state timeouts + 1; at most 1800)")
+    r.add_argument("--out", help="output directory (default runs/<task>-<object>-<robot>-seed<N>-<time>); "
+                   "it must be empty or new")
+    r.add_argument("--overwrite", action="store_true", help="clear a non-empty --out directory first")
     r.add_argument("--gui", action="store_true", help="open a PyBullet window")
     r.add_argument("--video", action="store_true", help="also write run.gif")
     r.add_argument("--solver", default="daqp", choices=("daqp", "osqp"), help="QP back end (default daqp)")

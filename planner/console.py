@@ -3,8 +3,9 @@ from __future__ import annotations
 
 import sys
 
-#: 0 success or feasible; 1 the task failed or is not feasible; 2 bad input; 3 a bug
-EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
+#: 0 success or feasible; 1 the task failed or is not feasible; 2 bad input; 3 a bug;
+#: 130 interrupted (Ctrl-C or SIGTERM: what was done so far is kept)
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
 
 class CommandError(Exception):

@@ -78,10 +78,9 @@ def cmd_kb_list(args) -> int:
         return EXIT_OK
     width = max((len(r["name"]) for r in rows), default=0)
     for r in rows:
-        extra = {"robots": lambda r: ("simulated" if r["simulated"] else
-                                      "model not set up in the simulation yet" if r["simulation_model"]
-                                      else "reasoning only")
-                 + f"; {len(r['capabilities'])} capabilities",
+        extra = {"robots": lambda r: ("simulated" if r["simulated"] else "reasoning only")
+                 + f"; {len(r['capabilities'])} capabilities"
+                 + ("" if r["layer"] == "shipped" else f"; from {r['layer']}"),
                  "objects": lambda r: f"{', '.join(r['classes'])}; frames {r['scene_name']}/..."
                  + ("" if r["layer"] == "shipped" else f"; from {r['layer']}"),
                  "tasks": lambda r: f"on {r['default_object']}; actions: {', '.join(r['actions'])}"}[args.what](r)
@@ -100,10 +99,10 @@ def _listing(kb, what: str) -> list[dict]:
         return str(g.value(node, RDFS.label) or kb.name(node))
 
     if what == "robots":
-        models = simulation_models(kb)
-        simulated = simulated_robots(kb, models)
-        return [{"name": n, "label": label(kb.iri(n)), "simulation_model": models.get(n),
-                 "simulated": n in simulated,
+        simulated = simulated_robots(kb)
+        layer_of = _platform_layers(kb, {p.resolve() for p in SHIPPED_FILES})
+        return [{"name": n, "label": label(kb.iri(n)), "simulated": n in simulated,
+                 "layer": layer_of.get(n, "shipped"),
                  "capabilities": kb.capabilities(n)} for n in kb.robots()]
     if what == "objects":
         shipped = {p.resolve() for p in SHIPPED_FILES}
@@ -133,6 +132,24 @@ def _most_specific(g, classes: list) -> list:
 
     supers = {c: set(g.transitive_objects(c, RDFS.subClassOf)) - {c} for c in classes}
     return sorted((c for c in classes if not any(c in supers[d] for d in classes if d != c)), key=str)
+
+
+def _platform_layers(kb, shipped: set) -> dict[str, str]:
+    """Robot name -> the user-layer file that describes it (shipped robots are absent)."""
+    from rdflib import RDF, Graph
+
+    from ontology.kb import RH
+
+    out = {}
+    for path in (p for p in kb.paths if p.resolve() not in shipped):
+        g = Graph()
+        try:
+            g.parse(str(path), format="turtle")
+        except Exception:
+            continue
+        for s in set(g.subjects(RDF.type, RH.Platform)):
+            out[kb.name(s)] = str(path)
+    return out
 
 
 def _object_layers(kb, shipped: set) -> dict[str, str]:
@@ -216,12 +233,10 @@ def cmd_kb_add(args) -> int:
 
 def _print_what_is_feasible(reasoner, objects: list[str]) -> None:
     """For each new object, the tasks that bind to it and the robots that can do them."""
-    from sim.chest import buildable_class
-
     kb = reasoner.kb
     simulated = simulated_robots(kb)
     for obj in objects:
-        runnable = buildable_class(kb, obj)
+        runnable = buildable(kb, obj) is None
         for task in kb.tasks():
             rows = reasoner.matrix(task, obj=obj)
             if all(any(c[-1]["step"] == "no_feature" for a in f.actions for c in a.missing) for f in rows):
@@ -257,18 +272,19 @@ def cmd_kb_remove(args) -> int:
 
 
 def _buildable(kb, objects: list[str]) -> list[str]:
-    """An object of a class the simulation builds must build (else it could be planned but
-    not run); other classes are for reasoning only, for now."""
-    from sim.chest import ChestModel, UnbuildableObjectError, buildable_class
+    """An object with geometry must build (else it could be planned but not run); one
+    without geometry is for reasoning only."""
+    from ontology.kb import RH
 
     problems = []
     for obj in objects:
-        if not buildable_class(kb, obj):
+        has_geometry = any(True for link in kb.graph.objects(RH[obj], RH.hasLink)
+                           for _ in kb.graph.objects(link, RH.hasShape))
+        if not has_geometry:
             continue
-        try:
-            ChestModel.from_kb(kb, obj)
-        except UnbuildableObjectError as exc:  # its message says what the simulation needs
-            problems.append(str(exc))
+        why = buildable(kb, obj)
+        if why:
+            problems.append(why)
     return problems
 
 
@@ -406,90 +422,20 @@ def print_request_for_help(reasoner, f, *, file=None, override: bool = False) ->
         print("(to run it in simulation all the same: --no-feasibility-check)", file=file)
 
 
-def resolve_run(args):
-    """Feasibility and the program of ``robohow run`` (see planner.cli.cmd_run).
+def simulated_robots(kb) -> list[str]:
+    """The KB robots the simulation runs: those with a platform model (URDF, base link)."""
+    from sim.platform import simulated_platforms
 
-    Returns ``(exit_code, program, details)``: a non-``None`` exit code means stop (the
-    message is printed).  ``details`` has the task, object, scene name, chest model and
-    the feasibility verdict for the summary.
-    """
-    from controller.language import ProgramError, load_program, program_from_data
-
-    reasoner = open_reasoner(args)
-    task = "open_drawer" if args.task == "drawer" else args.task  # the scenario's old name
-    args.task = task
-    _names(reasoner, args)
-    obj = args.object or reasoner.default_object(task)
-    program_source = "knowledge base"
-    if args.program:
-        try:
-            program = load_program(args.program)
-        except ProgramError as exc:
-            report_program_errors(exc, args.program)
-            return EXIT_BAD_INPUT, None, {}
-        f = reasoner.program_feasibility(program, robot=args.robot)
-        program_source, data = str(args.program), None
-    else:
-        f = reasoner.feasibility(task, robot=args.robot, obj=obj)
-        program = data = None
-    object_side = [c for a in f.actions for c in a.missing if c[-1]["step"] in ("no_feature", "beyond_limit")]
-    if not f.feasible and object_side:
-        # the override is for what the robot lacks; no program binds a feature the object
-        # lacks, and none opens a drawer further than it goes
-        print_request_for_help(reasoner, f)
-        return EXIT_FAILED, None, {}
-    if not f.feasible:
-        if args.no_feasibility_check:
-            _note(f"the knowledge base says {args.robot} cannot do this; running anyway (--no-feasibility-check):")
-            for line in f.explanations():
-                print(f"  - {line}", file=sys.stderr)
-        else:
-            print_request_for_help(reasoner, f, override=True)
-            return EXIT_FAILED, None, {}
-    elif not args.quiet:
-        what = f"{task} on {obj}" if not args.program else f"the program {program.name!r}"
-        _note(f"the knowledge base says {args.robot} can do {what}")
-    why_not = check_simulated(reasoner.kb, args.robot)
-    if why_not:
-        raise CommandError(f"cannot run: {why_not}")
-    if program is None:
-        data = reasoner.spec(task, robot=args.robot, obj=obj, check=False)
-        program = program_from_data(data)
-    chest_model, scene_name = _simulation_model(reasoner.kb, obj)
-    return None, program, {"task": task, "object": obj, "scene_name": scene_name,
-                           "chest_model": chest_model, "program_source": program_source,
-                           "program_data": data, "feasibility": f.to_json()}
+    return simulated_platforms(kb)
 
 
-def _simulation_model(kb, obj: str):
-    from sim.chest import ChestModel, UnbuildableObjectError, scene_name_of
+def buildable(kb, obj: str) -> Optional[str]:
+    """``None`` when the simulation can build ``obj`` from its model, else why not."""
+    from sim.articulated import UnbuildableObjectError
+    from sim.scene import object_model
 
     try:
-        return ChestModel.from_kb(kb, obj), scene_name_of(kb, obj)
+        object_model(kb, obj)
     except UnbuildableObjectError as exc:
-        raise CommandError(f"cannot simulate {obj}: {exc}") from None
-
-
-def simulation_models(kb) -> dict[str, str]:
-    """KB robot name -> its simulation model key (rh:simulationModel)."""
-    rows = kb.sparql("SELECT ?r ?m WHERE { ?r rh:simulationModel ?m }")
-    return {kb.name(r): str(m) for r, m in rows}
-
-
-def simulated_robots(kb, models: Optional[dict[str, str]] = None) -> list[str]:
-    """The KB robots the simulation runs: a model that sim/robots.py sets up."""
-    from sim.robots import ROBOTS
-
-    models = simulation_models(kb) if models is None else models
-    return sorted(r for r, m in models.items() if m in ROBOTS)
-
-
-def check_simulated(kb, robot: str) -> Optional[str]:
-    """``None`` if ``robot`` runs in the simulation, else why not."""
-    models = simulation_models(kb)
-    simulated = simulated_robots(kb, models)
-    if robot in simulated:
-        return None
-    if robot not in models:
-        return f"{robot} is described for reasoning only (no simulation model); simulated: {', '.join(simulated)}"
-    return f"{robot} has no simulation set-up yet (sim/robots.py); simulated: {', '.join(simulated)}"
+        return str(exc)
+    return None

@@ -1,15 +1,82 @@
-"""What a run leaves on disk: summary.json, trace.csv, expressions.png (Fig. 4 style), run.gif."""
+"""What a run leaves on disk: summary.json, trace.csv, expressions.png (Fig. 4 style), run.gif.
+
+An output directory holds one run: a run refuses a non-empty directory unless told to
+``--overwrite`` it, and then only a directory that holds a previous run (a summary.json),
+so that a mistyped ``--out`` never clears somebody's files.
+"""
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
 import math
+import os
+import shutil
+import signal
 from pathlib import Path
+from typing import Iterator, Optional
 
 import numpy as np
 
 from controller.geometry import EXPRESSIONS
 from controller.language import JointExpression, Program
+
+
+RUN_FILES = ("summary.json", "program.json", "trace.csv", "expressions.png", "run.gif")
+
+
+def output_problem(out: Path, *, overwrite: bool) -> Optional[str]:
+    """Why a run cannot write to ``out`` (checked before the run; the directory is made
+    after it, so that bad input leaves nothing behind), or None."""
+    if out.exists():
+        if not out.is_dir():
+            return f"the output path {out} is not a directory"
+        entries = list(out.iterdir())
+        if entries and not overwrite:
+            return (f"the output directory {out} is not empty (it would mix runs): choose another --out, "
+                    "or add --overwrite to clear it")
+        if entries and not (out / "summary.json").is_file():
+            return f"the output directory {out} holds files that are not a robohow run: not clearing it"
+        if not os.access(out, os.W_OK | os.X_OK):
+            return f"cannot write to the output directory {out}"
+        return None
+    parent = out.resolve()
+    while not parent.exists():
+        parent = parent.parent
+    if not (parent.is_dir() and os.access(parent, os.W_OK | os.X_OK)):
+        return f"cannot create output directory {out}"
+    return None
+
+
+def prepare(out: Path, *, overwrite: bool) -> None:
+    """Make ``out`` (empty it first with ``overwrite``: output_problem has checked it)."""
+    if out.exists() and overwrite:
+        for entry in out.iterdir():
+            if entry.is_dir() and not entry.is_symlink():
+                shutil.rmtree(entry)
+            else:
+                entry.unlink()
+    out.mkdir(parents=True, exist_ok=True)
+
+
+@contextlib.contextmanager
+def interruptible() -> Iterator[None]:
+    """SIGTERM ends a run like Ctrl-C does (planner.runner.Interrupted): the run stops where
+    it is and what it recorded is written."""
+    from planner.runner import Interrupted
+
+    def stop(signum, frame):
+        raise Interrupted()
+
+    try:
+        previous = signal.signal(signal.SIGTERM, stop)
+    except ValueError:  # not the main thread: no handler can be set
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def write_summary(path: Path, summary: dict) -> None:

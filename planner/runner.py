@@ -1,9 +1,21 @@
-"""Run a task program in a simulated scene: the state machine over the task controller.
+"""Run a task program on a simulated robot: the state machine over the task controller.
 
-The loop, at the control rate: read the joints from the simulation, update the kinematics
-and the force estimate, step the controller of the active task, command the joint
-velocities, let the state machine act on the monitors' events, and record the trace.
-The physics runs at its own (faster) rate between control instants.
+:func:`run_loop` is the one run loop of every scene.  At the control rate it
+
+1. reads the robot's sensors (joints, base, the wrench at the hand),
+2. updates the sensing sources (:mod:`planner.sensing`: the simulation's truth, perception)
+   and merges their values and object frames,
+3. steps the controller of the active task,
+4. lets the state machine act on the monitors' events (a new task starts at once, from the
+   same measurements),
+5. commands the platform, hands the step to the recorders, and steps the physics.
+
+It names no object kind and no robot: the scene, the platform and the sources come in
+built.  Recording (trace, video) is done by :class:`Recorder` objects (``planner.recording``).
+
+The run ends in a success or failure state: when the simulated-time budget is spent the
+state machine goes to the program's first failure state (event ``budget``); a Ctrl-C or
+SIGTERM ends the run where it is (``interrupted``), keeping what was recorded so far.
 """
 from __future__ import annotations
 
@@ -11,43 +23,48 @@ import math
 import sys
 import time
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Callable, Optional, Protocol, Sequence
 
 import numpy as np
 
 from controller.behaviours import PlatformDefaults
-from controller.controller import TaskController
+from controller.controller import StepResult, TaskController
 from controller.forces import LowPass
-from controller.kinematics import FrameAlias, RobotKinematics
-from controller.language import FORCE_BEHAVIOURS, JointExpression, Program, ProgramError
+from controller.kinematics import FrameAlias, KinematicsError, RobotKinematics
+from controller.language import Program, ProgramError
+from planner.sensing import Sensing, SceneTruth
 from planner.state_machine import StateMachine
 
-SCENES = ("drawer",)
+__all__ = ["RunError", "RunConfig", "RunResult", "Recorder", "LoopState", "run_loop", "simulate",
+           "run_program", "MAX_SIM_TIME", "Interrupted"]
+
+MAX_SIM_TIME = 1800.0  #: s, the cap of a run's simulated-time budget
 
 
 class RunError(ValueError):
-    """Bad input for a run (unknown scene or robot, program that cannot run here)."""
+    """Bad input for a run (unknown robot or object, program that cannot run here)."""
+
+
+class Interrupted(Exception):
+    """Raised by a signal handler to end a run where it is (Ctrl-C, SIGTERM)."""
 
 
 @dataclass
 class RunConfig:
-    scene: str = "drawer"
     robot: str = "panda"
+    object: str = "chest_of_drawers"  # for run_program: the knowledge-base object to build
     seed: int = 0
+    placement: str = "near"
     gui: bool = False
     video: bool = False
     solver: str = "daqp"
     control_rate: float = 120.0  # [Hz]
-    # the object acted on: its simulation model (default: the shipped chest of drawers) and
-    # its name in the program's frames
-    chest_model: object = None
-    scene_name: str = "chest"
-    max_sim_time: float | None = None  # [s]; default: the sum of the state timeouts
+    max_sim_time: float | None = None  # [s]; default: the sum of the state timeouts + 1, capped
 
 
 @dataclass
 class RunResult:
-    success: bool
+    success: bool  # the robot's verdict: the program ended in a success state
     final_state: str
     sim_time_s: float
     wall_time_s: float
@@ -55,124 +72,122 @@ class RunResult:
     q_final: dict[str, float]
     trace_header: list[str]
     trace: list[list]
-    scene_values: dict[str, float]
+    scene_values: dict[str, float]  # the simulation's truth at the end
     faults: list[str] = field(default_factory=list)
     truncated_steps: int = 0
     control_steps: int = 0
     step_time_us: dict[str, float] = field(default_factory=dict)
     frames: list[np.ndarray] = field(default_factory=list)
+    interrupted: bool = False
+    budget_s: float = 0.0
+    scene: dict = field(default_factory=dict)  # what the scene drew (anchor, yaw, placement)
 
 
-def _build_scene(cfg: RunConfig, world):
-    from sim.robots import robot_description
-    from sim.scene import build_drawer_scene
+@dataclass
+class LoopState:
+    """What the recorders see of one control step."""
 
-    if cfg.scene not in SCENES:
-        raise RunError(f"unknown scene {cfg.scene!r} (known: {', '.join(SCENES)})")
+    t: float
+    state: str
+    machine: StateMachine
+    controller: TaskController
+    result: Optional[StepResult]
+    external: dict
+    finished: bool
+
+
+class Recorder(Protocol):
+    def start(self, controller: TaskController, program: Program, external: dict) -> None: ...
+
+    def record(self, step: LoopState) -> None: ...
+
+
+def budget_of(program: Program, cfg: RunConfig) -> float:
+    """The run's simulated-time budget [s]: ``cfg.max_sim_time``, else the sum of the state
+    timeouts + 1 s; at most :data:`MAX_SIM_TIME`."""
+    budget = cfg.max_sim_time or sum(s.timeout for s in program.states.values()) + 1.0
+    return min(float(budget), MAX_SIM_TIME)
+
+
+def make_kinematics(platform, base_position, base_yaw: float) -> RobotKinematics:
+    from sim.platform import BASE_VELOCITY_BOX
+
+    aliases = {k: FrameAlias(f.parent_link, f.xyz, f.rpy) for k, f in platform.frames.items()}
     try:
-        desc = robot_description(cfg.robot)
-    except ValueError as exc:
-        raise RunError(str(exc)) from None
-    return desc, build_drawer_scene(world, desc, seed=cfg.seed, chest_model=cfg.chest_model,
-                                    scene_name=cfg.scene_name)
+        return RobotKinematics(platform.urdf, controlled_joints=platform.controlled_joints, mimic=platform.mimic,
+                               aliases=aliases, base=platform.base_kind, base_position=base_position,
+                               base_yaw=base_yaw, base_velocity_limits=BASE_VELOCITY_BOX.get(platform.base_kind))
+    except KinematicsError as exc:
+        raise RunError(f"{platform.name}: {exc}") from None
 
 
-def _trace_columns(program: Program) -> tuple[list[str], list[str]]:
-    exprs = [n for n, e in program.expressions.items()
-             if not (isinstance(e, JointExpression) and e.joint == "*")]
-    return exprs, list(program.monitors)
-
-
-def _star_constraints(program: Program) -> set[str]:
-    return {c for c, spec in program.constraints.items()
-            if isinstance(program.expressions[spec.expression], JointExpression)
-            and program.expressions[spec.expression].joint == "*"}
-
-
-def run_program(program: Program, cfg: RunConfig, *, progress: Callable[[str], None] | None = None) -> RunResult:
-    """Simulate ``program`` on ``cfg.robot`` in ``cfg.scene``; raises RunError on bad input."""
-    from sim.world import NoDisplayError, World
-
-    say = progress or (lambda msg: print(msg, file=sys.stderr, flush=True))
+def run_loop(program: Program, platform, scene, sensing: Sensing, recorders: Sequence[Recorder],
+             cfg: RunConfig, *, say: Callable[[str], None]) -> RunResult:
+    """Run ``program`` in a built ``scene`` (see the module docstring)."""
     wall0 = time.perf_counter()
+    world, robot = scene.world, scene.robot
+    P0, R0, _ = robot.base_state()
+    kin = make_kinematics(platform, P0, math.atan2(R0[1, 0], R0[0, 0]))
+    physics_per_control = max(1, round(1.0 / (cfg.control_rate * world.time_step)))
+    dt = physics_per_control * world.time_step
+    # Force measurement: the wrench that contacts apply to the hand (everything beyond the
+    # wrist sensor joint), low-pass filtered, stands for the platform's own force sensing,
+    # already compensated for the hand's weight.  Estimating it from PyBullet's velocity
+    # motors was tried and is too noisy: their torque carries every velocity change.
+    wrench_filter = LowPass(15.0, dt)
+    sensor_frame = f"robot/{platform.ft_sensor_joint}" if platform.ft_sensor_joint else None
+    controller = TaskController(program, kin, objects=sensing.frame,
+                                defaults=PlatformDefaults(**dict(platform.control_defaults)), solver=cfg.solver,
+                                qdot_limit=np.concatenate([kin.velocity_limits[:len(kin.base_dofs)],
+                                                           [platform.velocity_limit(j) for j in platform.controlled_joints]]),
+                                force_sensor=(sensor_frame, lambda: wrench_filter.y) if sensor_frame else None)
+    joint_names = kin.joint_names
+    nb = len(kin.base_dofs)
+    base_twist = {"planar": [0, 1, 5], "floating": [0, 1, 2, 3, 4, 5]}.get(kin.base_kind, [])
+
+    def sense() -> np.ndarray:
+        """Joints and base into the kinematics; the measured controller velocities."""
+        twist = None
+        if nb:
+            P, R, twist = robot.base_state()
+            kin.set_base_pose(P, R, refresh=False)
+        kin.set_ordered_positions(joint_names, robot.joint_positions(joint_names))
+        qdot = robot.joint_velocities(kin.controlled_joints[nb:])
+        return qdot if twist is None else np.concatenate([twist[base_twist], qdot])
+
+    sense()
+    sensing.update(0.0)
     try:
-        world = World(gui=cfg.gui)
-    except NoDisplayError as exc:
-        raise RunError(str(exc)) from None
+        controller.check()
+    except ProgramError as exc:
+        raise RunError(f"the program cannot run on {platform.name} here:\n{exc}") from None
+    published = dict(sensing.values)
+    for ext in (m for m in program.monitors.values() if m.type == "external"):
+        if ext.variable != "state_time" and ext.variable not in published:
+            raise RunError(f"monitor variable {ext.variable!r} is not published in this scene "
+                           f"(published: state_time, {', '.join(sorted(published))})")
+    machine = StateMachine(program)
+    budget = budget_of(program, cfg)
+    faults: list[str] = []
+    truncated = 0  # steps on which a lower priority level could not be solved
+    step_times: list[float] = []
+    t = 0.0
+    controller.new_step(np.zeros(kin.n))
+    controller.start_task(machine.task, t)
+    for rec in recorders:
+        rec.start(controller, program, dict(published, state_time=0.0))
+    say(f"[{t:6.2f}s] start in {machine.state} (task {machine.task}) on {platform.name}, seed {scene.seed}")
+    next_report = 2.0
+    control_step = 0
+    interrupted = False
     try:
-        desc, scene = _build_scene(cfg, world)
-        robot = scene.robot
-        kin = RobotKinematics(desc.urdf_path(), controlled_joints=desc.controlled_joints, mimic=desc.mimic,
-                              aliases={k: FrameAlias(*v) for k, v in desc.frames.items()},
-                              base_position=robot.base_position, base_yaw=robot.base_yaw)
-        physics_per_control = max(1, round(1.0 / (cfg.control_rate * world.time_step)))
-        dt = physics_per_control * world.time_step
-        # Force measurement: the wrench that contacts apply to the hand (everything beyond
-        # the wrist sensor joint), low-pass filtered, stands for the platform's own force
-        # sensing (an F/T sensor, or the external wrench a robot estimates from its joint
-        # torques), already compensated for the hand's weight.  Joint-torque based
-        # estimation from PyBullet's velocity motors was tried and is too noisy: their
-        # torque carries the impulse of every velocity change.
-        wrench_filter = LowPass(15.0, dt)
-        # pinocchio names the frame of a fixed joint after the joint
-        sensor_frame = f"robot/{desc.ft_sensor_joint}" if desc.ft_sensor_joint else None
-
-        def objects(name: str):
-            obj, _, link = name.partition("/")
-            return scene.object_link_state(obj, link)
-
-        controller = TaskController(program, kin, objects=objects,
-                                    defaults=PlatformDefaults(**dict(desc.control_defaults)),
-                                    solver=cfg.solver,
-                                    qdot_limit=np.array([desc.velocity_limit(j) for j in kin.controlled_joints]),
-                                    force_sensor=(sensor_frame, lambda: wrench_filter.y) if sensor_frame else None)
-        all_joints = kin.joint_names
-        q_all = robot.joint_positions(all_joints)
-        kin.set_ordered_positions(all_joints, q_all)
-        try:
-            controller.check()
-        except ProgramError as exc:
-            raise RunError(f"the program cannot run on {cfg.robot} in the {cfg.scene} scene:\n{exc}") from None
-        published = scene.published_values()
-        machine = StateMachine(program)
-        for ext in (m for m in program.monitors.values() if m.type == "external"):
-            if ext.variable != "state_time" and ext.variable not in published:
-                raise RunError(f"monitor variable {ext.variable!r} is not published by the {cfg.scene} scene "
-                               f"(published: state_time, {', '.join(sorted(published))})")
-
-        max_time = cfg.max_sim_time or sum(s.timeout for s in program.states.values()) + 1.0
-        expr_cols, mon_cols = _trace_columns(program)
-        star = _star_constraints(program)
-        constraint_cols = [c for c in program.constraints if c not in star]
-        force_cols = [c for c, spec in program.constraints.items()
-                      if spec.behaviour in FORCE_BEHAVIOURS and c not in star]
-        monitor_of = {name: controller.monitor_runtime(name) for name in mon_cols}
-        header = (["t", "state"] + expr_cols + [f"monitor.{m}" for m in mon_cols]
-                  + [f"setpoint.{c}" for c in constraint_cols] + [f"force.{c}" for c in force_cols]
-                  + [f"scene.{k}" for k in sorted(published)] + ["qp.primary_residual", "qp.auxiliary_residual"])
-        trace: list[list] = []
-        faults: list[str] = []
-        truncated = 0  # steps on which a lower priority level could not be solved
-        step_times: list[float] = []
-        frames: list[np.ndarray] = []
-        video_every = max(1, round(0.1 / dt))
-
-        controlled = kin.controlled_joints
-        t = 0.0
-        controller.new_step(np.zeros(kin.n))
-        controller.start_task(machine.task, t)
-        say(f"[{t:6.2f}s] start in {machine.state} (task {machine.task}) on {cfg.robot}, seed {cfg.seed}")
-        next_report = 2.0
-        control_step = 0
-        while not machine.finished and t < max_time:
-            q_all = robot.joint_positions(all_joints)
-            kin.set_ordered_positions(all_joints, q_all)
+        while not machine.finished and t < budget:
+            qdot_meas = sense()
             if sensor_frame:
                 wrench_filter(robot.contact_wrench_world())
-            qdot_meas = robot.joint_velocities(controlled)
             controller.new_step(qdot_meas)
-            published = scene.published_values()
-            external = dict(published, state_time=machine.time_in_state(t))
+            sensing.update(t)
+            external = dict(sensing.values, state_time=machine.time_in_state(t))
             c0 = time.perf_counter()
             result = controller.step(t, dt, external=external)
             step_times.append(time.perf_counter() - c0)
@@ -189,31 +204,14 @@ def run_program(program: Program, cfg: RunConfig, *, progress: Callable[[str], N
                 faults.append(f"t={t:.3f}s {machine.state}: {result.fault}")
             if result.truncated_at is not None:
                 truncated += 1
-            # mimic joints follow in the sim; a terminal state stops the robot
-            robot.command_velocities(controlled, np.zeros(kin.n) if machine.finished else result.qdot)
-
-            # trace row (values of every expression of the program, monitored values, set-points)
-            row = [round(t, 6), machine.state]
-            for name in expr_cols:
-                row.append(controller.expression_value(name).value)
-            for name in mon_cols:
-                row.append(controller.monitored_value(monitor_of[name], external))
-            for c in constraint_cols:
-                row.append(controller.last_setpoints.get(c, math.nan))
-            task = program.tasks[machine.task] if not machine.finished else None
-            active = set(task.primary + task.safety + task.auxiliary) if task else set()
-            for c in force_cols:
-                row.append(controller.expression_force(program.constraints[c].expression) if c in active else math.nan)
-            row.extend(published[k] for k in sorted(published))
-            row.extend((result.residuals.get("primary", math.nan), result.residuals.get("auxiliary", math.nan)))
-            trace.append(row)
-
-            if cfg.video and control_step % video_every == 0:
-                frames.append(scene.render(world))
+            # a terminal state stops the robot (mimic joints follow in the simulation)
+            robot.command(np.zeros(kin.n) if machine.finished else result.qdot, dt)
+            step = LoopState(t, machine.state, machine, controller, result, external, machine.finished)
+            for rec in recorders:
+                rec.record(step)
             if machine.finished:
                 break  # the last row is the terminal state's first instant
-
-            if t >= next_report and not machine.finished:
+            if t >= next_report:
                 say(f"[{t:6.2f}s] {machine.state}: " + ", ".join(
                     f"{m.expression}={controller.expression_value(m.expression).value:.4f}"
                     for m in (program.monitors[n] for n in program.tasks[machine.task].monitors)
@@ -222,23 +220,85 @@ def run_program(program: Program, cfg: RunConfig, *, progress: Callable[[str], N
             world.step(physics_per_control)
             t += dt
             control_step += 1
+    except (KeyboardInterrupt, Interrupted):
+        interrupted = True
+        say(f"[{t:6.2f}s] interrupted in {machine.state}")
+    if not machine.finished and not interrupted:  # the time budget is spent: a failure
+        tr = machine.give_up(t, "budget")
+        say(f"[{t:6.2f}s] {tr.source} -> {tr.target} on 'budget' (simulated time budget of {budget:.1f} s spent)")
+    final_q = robot.joint_positions(joint_names)
+    truth = SceneTruth(scene)
+    truth.update(t)
+    st = np.array(step_times) * 1e6
+    return RunResult(
+        success=machine.succeeded, final_state=machine.state, sim_time_s=round(t, 6),
+        wall_time_s=round(time.perf_counter() - wall0, 3),
+        transitions=[tr.as_dict() for tr in machine.transitions],
+        q_final={n: float(v) for n, v in zip(joint_names, final_q)},
+        trace_header=[], trace=[], scene_values=dict(truth.values()), faults=faults,
+        truncated_steps=truncated, control_steps=control_step,
+        step_time_us={"p50": float(np.percentile(st, 50)), "p95": float(np.percentile(st, 95))} if len(st) else {},
+        interrupted=interrupted, budget_s=budget,
+        scene={"placement": scene.placement, "anchor": [round(float(v), 6) for v in scene.anchor],
+               "object_yaw": round(float(scene.object_yaw), 6)})
 
-        if not machine.finished:  # ran out of simulated time: count it as the state's timeout
-            tr = machine.expire(t)
-            say(f"[{t:6.2f}s] {tr.source} -> {tr.target} on 'timeout' (simulated time budget of {max_time:.1f} s spent)")
-        final_q = robot.joint_positions(all_joints)
-        scene_values = scene.published_values()
+
+def simulate(program: Program, platform, models: Sequence, cfg: RunConfig, *, kinds: Sequence = (),
+             sources: Sequence[Callable] = (), anchor_role: str = "HandlePoint",
+             progress: Optional[Callable[[str], None]] = None) -> RunResult:
+    """Build the world and the scene (``models``: the task's objects, its own first; their
+    kinds), run ``program`` on ``platform`` and record the trace (and the video with
+    ``cfg.video``).  ``sources`` are factories ``f(scene, truth) -> Source`` added after the
+    simulation's truth (later ones override earlier ones)."""
+    from planner.recording import TraceRecorder, VideoRecorder
+    from sim.articulated import UnbuildableObjectError
+    from sim.scene import PlacementError, build_scene
+    from sim.world import NoDisplayError, World
+
+    say = progress or (lambda msg: print(msg, file=sys.stderr, flush=True))
+    try:
+        world = World(gui=cfg.gui)
+    except NoDisplayError as exc:
+        raise RunError(str(exc)) from None
+    try:
+        try:
+            scene = build_scene(world, platform, models, seed=cfg.seed, placement=cfg.placement,
+                                anchor_role=anchor_role, kinds=kinds)
+        except (PlacementError, UnbuildableObjectError) as exc:
+            raise RunError(str(exc)) from None
+        truth = SceneTruth(scene)
+        all_sources = [truth] + [make(scene, truth) for make in sources]
+
+        def root_pose(obj: str):
+            body = scene.objects[obj]
+            return body.link_pose(body.model.root)
+
+        sensing = Sensing(all_sources, scene.link_state, root_pose)
+        trace = TraceRecorder()
+        recorders = [trace] + ([VideoRecorder(scene)] if cfg.video else [])
+        result = run_loop(program, platform, scene, sensing, recorders, cfg, say=say)
+        result.trace_header, result.trace = trace.header, trace.rows
         if cfg.video:
-            frames.append(scene.render(world))
-        st = np.array(step_times) * 1e6
-        return RunResult(
-            success=machine.succeeded, final_state=machine.state, sim_time_s=round(t, 6),
-            wall_time_s=round(time.perf_counter() - wall0, 3),
-            transitions=[tr.as_dict() for tr in machine.transitions],
-            q_final={n: float(v) for n, v in zip(all_joints, final_q)},
-            trace_header=header, trace=trace, scene_values=scene_values, faults=faults,
-            truncated_steps=truncated, control_steps=control_step,
-            step_time_us={"p50": float(np.percentile(st, 50)), "p95": float(np.percentile(st, 95))} if len(st) else {},
-            frames=frames)
+            result.frames = recorders[1].finish()
+        return result
     finally:
         world.close()
+
+
+def run_program(program: Program, cfg: RunConfig, *, progress: Optional[Callable[[str], None]] = None,
+                kb=None) -> RunResult:
+    """Run ``program`` on ``cfg.robot`` with ``cfg.object``, both from the knowledge base
+    (default: the shipped one), without a feasibility check (the command line asks first)."""
+    from ontology.kb import KnowledgeBase
+    from sim.articulated import UnbuildableObjectError
+    from sim.platform import PlatformModel, PlatformModelError
+    from sim.scene import kind_for
+
+    kb = kb or KnowledgeBase.load()
+    try:
+        platform = PlatformModel.from_kb(kb, cfg.robot)
+        kind = kind_for(kb, cfg.object)
+        model = kind.model_from_kb(kb, cfg.object)
+    except (PlatformModelError, UnbuildableObjectError) as exc:
+        raise RunError(str(exc)) from None
+    return simulate(program, platform, [model], cfg, kinds=[kind], progress=progress)

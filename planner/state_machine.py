@@ -51,6 +51,17 @@ class StateMachine:
             return None
         return self._take(t, ["timeout"])
 
+    def give_up(self, t: float, event: str) -> Transition | None:
+        """End the program in its first failure state at time ``t`` (the run's time budget is
+        spent: whatever the current state's transitions say, the run must end)."""
+        if self.finished:
+            return None
+        tr = Transition(t, self.state, self.program.failure[0], event)
+        self.transitions.append(tr)
+        self.state = tr.target
+        self.entered_at = t
+        return tr
+
     def handle(self, t: float, events: list[str]) -> Transition | None:
         """Take the first event that the current state handles; raise the timeout if due."""
         if self.finished:

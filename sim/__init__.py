@@ -3,14 +3,14 @@
 Modules:
 
 * :mod:`sim.world` - :class:`~sim.world.World`, the physics connection (headless by default).
-* :mod:`sim.robots` - :class:`~sim.robots.RobotDescription` and the ``ROBOTS`` registry
-  (panda, pr2): controlled joints, mimic joints, home posture, generic frame aliases
-  (``tool``, ``hand``, ``finger_left``, ``finger_right``), gripper data and handle reach.
+* :mod:`sim.platform` - :class:`~sim.platform.PlatformModel`, a robot as the knowledge base
+  describes it (URDF, driven joints, base kind, generic frames, gripper, posture, reach).
+* :mod:`sim.urdf` - URDF reading and the copies PyBullet loads (virtual base joints, feet).
 * :mod:`sim.bullet_robot` - :class:`~sim.bullet_robot.BulletRobot`, a robot loaded in a
-  world, driven by joint velocity commands, with a wrist force-torque reading.
-* :mod:`sim.chest` - a parametric chest of drawers built in code (:class:`~sim.chest.ChestModel`).
-* :mod:`sim.scene` - the seed-randomised "open a drawer" scene.
+  world: a fixed, wheeled or floating base, joints driven by the controller's velocities.
+* :mod:`sim.articulated` - any articulated object built from its knowledge-base model.
+* :mod:`sim.scene` - the scene of a task: object kinds by class, placement by the seed.
 
-Only PyBullet and the example-robot-data description files are used here; the kinematic
-model of the controller (pinocchio) lives elsewhere.
+Only PyBullet and URDF files are used here; the controller's kinematic model (pinocchio)
+lives in :mod:`controller.kinematics`.
 """

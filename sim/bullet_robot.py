@@ -1,9 +1,23 @@
-"""A robot loaded in a :class:`~sim.world.World`, driven by joint velocity commands.
+"""A robot loaded in a :class:`~sim.world.World`, driven by the controller's velocities.
 
 Joints and links are always addressed by URDF *name* (never by PyBullet index order,
 which differs from pinocchio's for most robots).  PyBullet keeps continuous joints as a
 single angle (pinocchio uses (cos, sin)); fixed joints are links in PyBullet, so fixed
 URDF joints such as ``panda_hand_joint`` can carry a force-torque sensor.
+
+Bases (``PlatformModel.base_kind``):
+
+* ``fixed``: loaded with a fixed base where the scene puts it;
+* ``planar``: a wheeled base moves by its commanded twist through three virtual joints
+  (prismatic x, prismatic y, continuous yaw; :func:`sim.urdf.derived_urdf`) driven by
+  velocity motors whose force is the base's drive force: the base follows the command in
+  free space and stops against walls and furniture, which it collides with (its contacts
+  with the floor are switched off: the virtual joints carry it);
+* ``floating``: the robot stands free on its feet (box feet from the knowledge base's
+  footprints), spawned so that its soles touch the floor in its home posture; only its
+  joints are commanded.  With ``joint_drive = position`` the joints follow position motors
+  on the integrated velocity command (velocity motors let a standing humanoid sag and fall,
+  ``shared/notes/humanoid-walking-facts.md``).
 """
 from __future__ import annotations
 
@@ -13,7 +27,8 @@ import numpy as np
 from .world import quiet_stdout as _quiet  # noqa: F401  (imports pybullet silently first)
 import pybullet as p  # noqa: E402
 
-from .robots import RobotDescription
+from .platform import PlatformModel
+from .urdf import VIRTUAL_BASE_JOINTS
 from .world import World
 
 __all__ = ["BulletRobot", "pose_matrix", "rpy_matrix"]
@@ -30,38 +45,41 @@ def pose_matrix(pos, quat) -> Tuple[np.ndarray, np.ndarray]:
 
 
 class BulletRobot:
-    """Robot from a :class:`~sim.robots.RobotDescription`, fixed base.
+    """A robot from a :class:`~sim.platform.PlatformModel` (see the module docstring).
 
     Parameters
     ----------
     world:
         The :class:`~sim.world.World` to load into.
     description:
-        Robot description (URDF, joints, frames, gripper...).
-    base_position:
-        World position [m] of the base link (URDF root) origin; ``description.base_height``
-        is added to z.
-    base_yaw:
-        Rotation [rad] of the base about world z.
+        The platform model (URDF, joints, frames, gripper, base kind...).
+    base_position, base_yaw:
+        Where the base link (URDF root) starts [m, rad]; a floating base is lifted so that
+        its soles touch the floor.
 
     After loading, the robot is at ``description.home`` with every non-controlled joint
     held by position control and the controlled joints commanded to zero velocity; finger
-    friction is ``description.gripper.friction``; the wrist F/T sensor (if any) is enabled.
+    friction is the gripper's; the wrist F/T sensor (if any) is enabled.
     """
 
-    def __init__(self, world: World, description: RobotDescription, *,
+    #: position drive: how far [rad or m] a joint target may run ahead of the measured value
+    POSITION_LEAD = 0.05
+
+    def __init__(self, world: World, description: PlatformModel, *,
                  base_position: Sequence[float] = (0.0, 0.0, 0.0), base_yaw: float = 0.0) -> None:
         self.world = world
         self.description = d = description
-        self._cid = world.client
-        pos = [float(base_position[0]), float(base_position[1]),
-               float(base_position[2]) + float(d.base_height)]
+        self._cid = cid = world.client
+        self.base_kind = d.base_kind
+        pos = [float(v) for v in base_position]
         orn = p.getQuaternionFromEuler([0.0, 0.0, float(base_yaw)])
-        self.id: int = world.load_urdf(d.urdf_path(), position=pos, orientation=orn, fixed_base=True)
-        self.base_position = np.array(pos)
-        self.base_yaw = float(base_yaw)
+        path = d.bullet_urdf()
+        if d.base_kind == "planar":  # the virtual joints carry the base from the world origin
+            self.id: int = world.load_urdf(path, fixed_base=True, flags=p.URDF_USE_INERTIA_FROM_FILE)
+        else:
+            self.id = world.load_urdf(path, position=pos, orientation=orn, fixed_base=d.base_kind == "fixed",
+                                      flags=p.URDF_USE_INERTIA_FROM_FILE)
 
-        cid = self._cid
         self.joint_index: Dict[str, int] = {}      # every URDF joint (fixed included)
         self.link_index: Dict[str, int] = {}       # child link name -> index (base -> -1)
         self.joint_type: Dict[str, int] = {}
@@ -77,14 +95,15 @@ class BulletRobot:
             self.joint_type[jname] = info[2]
             self.joint_limits[jname] = (float(info[8]), float(info[9]))
             self.urdf_effort[jname] = float(info[10])
+        virtual = VIRTUAL_BASE_JOINTS if d.base_kind == "planar" else ()
         self.movable_joints: Tuple[str, ...] = tuple(
-            n for n, t in self.joint_type.items() if t != p.JOINT_FIXED)
+            n for n, t in self.joint_type.items() if t != p.JOINT_FIXED and n not in virtual)
         missing = [j for j in (*d.controlled_joints, *d.mimic, *d.home) if j not in self.joint_index]
         if missing:
             raise ValueError(f"{d.name}: joints not in the URDF: {missing}")
-        for alias, (parent, _, _) in d.frames.items():
-            if parent not in self.link_index:
-                raise ValueError(f"{d.name}: frame {alias!r} parent link {parent!r} not in the URDF")
+        for alias, frame in d.frames.items():
+            if frame.parent_link not in self.link_index:
+                raise ValueError(f"{d.name}: frame {alias!r} parent link {frame.parent_link!r} not in the URDF")
 
         # mimic followers per master
         self._followers: Dict[str, list] = {}
@@ -118,23 +137,38 @@ class BulletRobot:
         # PyBullet gives links without <inertial> a mass of 1 kg (pr2 has ~40 such frame
         # links, e.g. r_gripper_tool_frame); pinocchio treats them as massless.  Make them
         # negligible (1 g) so the dynamics and the wrist F/T reading are not distorted.
-        self.massless_links = _links_without_inertial(d.urdf_path())
+        from .urdf import Urdf
+
+        self.massless_links = Urdf.read(d.urdf).links_without_inertial
         for lname in self.massless_links:
             li = self.link_index.get(lname)
             if li is not None:
                 p.changeDynamics(self.id, li, mass=1e-3, localInertiaDiagonal=[1e-7] * 3,
                                  physicsClientId=cid)
 
-        self._left_idx = [self.link_index[n] for n in d.gripper.left_links]
-        self._right_idx = [self.link_index[n] for n in d.gripper.right_links]
         g = d.gripper
-        self._close_sign = 1.0 if g.closed_position > g.open_position else -1.0
-        self._gripper_masters = frozenset(g.joints)
-        self.set_finger_friction(d.gripper.friction)
+        self._left_idx = [self.link_index[n] for n in g.left_links] if g else []
+        self._right_idx = [self.link_index[n] for n in g.right_links] if g else []
+        self._close_sign = (1.0 if g.closed_position > g.open_position else -1.0) if g else 1.0
+        self._gripper_masters = frozenset(g.joints) if g else frozenset()
+        self._squeezing = frozenset(g.squeezing_followers) if g else frozenset()
+        if g:
+            self.set_finger_friction(g.friction)
 
+        self._virtual = [self.joint_index[j] for j in virtual]
+        if d.base_kind == "planar":
+            # the virtual joints carry the base: no contact with the floor (it would brake it)
+            for li in range(-1, p.getNumJoints(self.id, physicsClientId=cid)):
+                if world.plane_id is not None:
+                    p.setCollisionFilterPair(self.id, world.plane_id, li, -1, 0, physicsClientId=cid)
+            for j, v in zip(self._virtual, (pos[0], pos[1], float(base_yaw))):
+                p.resetJointState(self.id, j, v, 0.0, physicsClientId=cid)
+        self._targets: Dict[str, float] = {}  # position drive: the integrated commands
         self.reset_joints(d.home)
+        if d.base_kind == "floating":
+            self.place_on_floor(pos[:2], float(base_yaw))
         self.hold_posture()
-        self.command_velocities(d.controlled_joints, np.zeros(len(d.controlled_joints)))
+        self.command(np.zeros(len(d.base_dofs) + len(d.controlled_joints)))
 
     # ------------------------------------------------------------------ joints
     def _idx(self, name: str) -> int:
@@ -190,7 +224,7 @@ class BulletRobot:
                                     targetVelocity=target, force=self.force_limit(name),
                                     physicsClientId=cid)
             for follower, mult, off in self._followers.get(name, ()):
-                if follower in self.description.gripper.squeezing_followers:
+                if follower in self._squeezing:
                     # the opposite finger gets the master's velocity motor and force, so
                     # that both pads press equally (GripperSpec.squeezing_followers)
                     p.setJointMotorControl2(self.id, self._idx(follower), p.VELOCITY_CONTROL,
@@ -204,6 +238,82 @@ class BulletRobot:
                                         force=self.force_limit(follower),
                                         positionGain=0.3, velocityGain=1.0,
                                         physicsClientId=cid)
+
+    def command(self, qdot: Sequence[float], dt: Optional[float] = None) -> None:
+        """Command the controller's variables: the base velocities (``base_dofs``, in the
+        base frame) and the controlled joints' velocities, in that order.
+
+        A planar base's twist (v_x, v_y, ω) becomes the virtual joints' rates
+        ẋ = c v_x − s v_y, ẏ = s v_x + c v_y, θ̇ = ω; a floating base is not commanded (it
+        moves through its feet).  Joints follow velocity motors, or with the position drive
+        position motors on the integrated command over the control period ``dt`` (kept
+        within :attr:`POSITION_LEAD` of the measured value); the gripper always has velocity
+        motors (it squeezes)."""
+        d = self.description
+        qdot = np.asarray(qdot, float).reshape(-1)
+        nb = len(d.base_dofs)
+        if len(qdot) != nb + len(d.controlled_joints):
+            raise ValueError(f"{nb + len(d.controlled_joints)} controller variables but {len(qdot)} velocities")
+        cid = self._cid
+        if d.base_kind == "planar":
+            yaw = p.getJointState(self.id, self._virtual[2], physicsClientId=cid)[0]
+            c, s_ = np.cos(yaw), np.sin(yaw)
+            vx, vy, w = qdot[:3]
+            p.setJointMotorControlArray(self.id, self._virtual, p.VELOCITY_CONTROL,
+                                        targetVelocities=[c * vx - s_ * vy, s_ * vx + c * vy, w],
+                                        forces=[d.drive_force] * 3, physicsClientId=cid)
+        joints, v = d.controlled_joints, qdot[nb:]
+        if d.joint_drive == "position":
+            by_velocity = [k for k, j in enumerate(joints) if j in self._gripper_masters]
+            dt = self.world.time_step if dt is None else float(dt)  # the control period
+            for k, name in enumerate(joints):
+                if k in by_velocity:
+                    continue
+                idx = self._idx(name)
+                q = p.getJointState(self.id, idx, physicsClientId=cid)[0]
+                target = self._targets.get(name, q) + float(v[k]) * dt
+                target = min(max(target, q - self.POSITION_LEAD), q + self.POSITION_LEAD)
+                self._targets[name] = target
+                p.setJointMotorControl2(self.id, idx, p.POSITION_CONTROL, targetPosition=target,
+                                        targetVelocity=float(v[k]), force=self.force_limit(name),
+                                        positionGain=0.1, velocityGain=1.0, physicsClientId=cid)
+            self.command_velocities([joints[k] for k in by_velocity], v[by_velocity])
+        else:
+            self.command_velocities(joints, v)
+
+    def base_state(self) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The base link's world position [m], rotation, and twist (v, ω) in the base frame
+        [m/s, rad/s] (the controller's base variables are its components)."""
+        cid = self._cid
+        if self.base_kind == "planar":
+            (x, vx_w), (y, vy_w), (yaw, w) = ((s[0], s[1]) for s in
+                                              p.getJointStates(self.id, self._virtual, physicsClientId=cid))
+            c, s_ = np.cos(yaw), np.sin(yaw)
+            P, R = self.link_pose(self.description.base_link)
+            return P, R, np.array([c * vx_w + s_ * vy_w, -s_ * vx_w + c * vy_w, 0.0, 0.0, 0.0, w])
+        P, R, v, w = _link_state(self.id, self.link_index[self.description.base_link], cid)
+        return P, R, np.concatenate([R.T @ v, R.T @ w])
+
+    def base_yaw(self) -> float:
+        R = self.base_state()[1]
+        return float(np.arctan2(R[1, 0], R[0, 0]))
+
+    def place_on_floor(self, xy: Sequence[float], yaw: float, clearance: float = 1e-4) -> None:
+        """Put a floating base at ``xy`` with ``yaw``, at the height where its lowest sole
+        (or link) touches the floor, at rest."""
+        cid = self._cid
+        orn = p.getQuaternionFromEuler([0.0, 0.0, float(yaw)])
+        p.resetBasePositionAndOrientation(self.id, [xy[0], xy[1], 0.0], orn, physicsClientId=cid)
+        p.resetBaseVelocity(self.id, [0, 0, 0], [0, 0, 0], physicsClientId=cid)
+        soles = [f for a, f in self.description.frames.items() if a in ("left_sole", "right_sole")]
+        if soles:
+            lowest = min(self.frame_pose(a)[0][2] for a in ("left_sole", "right_sole") if a in self.description.frames)
+        else:
+            lowest = min(p.getAABB(self.id, li, physicsClientId=cid)[0][2]
+                         for li in range(-1, p.getNumJoints(self.id, physicsClientId=cid)))
+        pos, _ = p.getBasePositionAndOrientation(self.id, physicsClientId=cid)
+        p.resetBasePositionAndOrientation(self.id, [pos[0], pos[1], pos[2] - lowest + clearance], orn,
+                                          physicsClientId=cid)
 
     def _squeeze_target(self, name: str, v: float) -> float:
         """Target speed for a gripper master (see ``GripperSpec.squeeze_speed``)."""
@@ -259,14 +369,14 @@ class BulletRobot:
         return _link_state(self.id, li, self._cid)[2:]
 
     def frame_pose(self, alias: str) -> Tuple[np.ndarray, np.ndarray]:
-        """World pose of a frame alias of the description (``tool``, ``hand``, ...)."""
+        """World pose of a generic frame of the platform (``tool``, ``hand``, ...)."""
         try:
-            parent, xyz, rpy = self.description.frames[alias]
+            frame = self.description.frames[alias]
         except KeyError:
             raise KeyError(f"{self.description.name}: unknown frame alias {alias!r}; "
                            f"known: {sorted(self.description.frames)}") from None
-        P, R = self.link_pose(parent)
-        return P + R @ np.asarray(xyz, float), R @ rpy_matrix(rpy)
+        P, R = self.link_pose(frame.parent_link)
+        return P + R @ np.asarray(frame.xyz, float), R @ rpy_matrix(frame.rpy)
 
     def gripper_width(self) -> float:
         """Current ``finger_left``-``finger_right`` distance [m]."""
@@ -335,8 +445,9 @@ class BulletRobot:
         self._bias = self.raw_wrench_world()
         return self._bias.copy()
 
-    def finger_contacts(self, body_id: int, link_index: Optional[int] = None) -> Dict[str, float]:
-        """Summed contact normal force [N] of each finger on ``body_id`` (optionally one link).
+    def finger_contacts(self, body_id: Optional[int] = None, link_index: Optional[int] = None) -> Dict[str, float]:
+        """Summed contact normal force [N] of each finger on ``body_id`` (optionally one
+        link), or on any body but the robot itself when ``body_id`` is None.
 
         Uses the contact points of the last simulation step.
         """
@@ -344,11 +455,14 @@ class BulletRobot:
         for key, links in (("finger_left", self._left_idx), ("finger_right", self._right_idx)):
             total = 0.0
             for li in links:
-                kw = dict(bodyA=self.id, bodyB=int(body_id), linkIndexA=li, physicsClientId=self._cid)
-                if link_index is not None:
-                    kw["linkIndexB"] = int(link_index)
+                kw = dict(bodyA=self.id, linkIndexA=li, physicsClientId=self._cid)
+                if body_id is not None:
+                    kw["bodyB"] = int(body_id)
+                    if link_index is not None:
+                        kw["linkIndexB"] = int(link_index)
                 for c in p.getContactPoints(**kw):
-                    total += float(c[9])
+                    if c[2] != self.id:
+                        total += float(c[9])
             out[key] = total
         return out
 
@@ -367,19 +481,6 @@ class BulletRobot:
 
 
 # ---------------------------------------------------------------------- helpers
-_NO_INERTIAL_CACHE: Dict[str, Tuple[str, ...]] = {}
-
-
-def _links_without_inertial(urdf_path: str) -> Tuple[str, ...]:
-    if urdf_path not in _NO_INERTIAL_CACHE:
-        import xml.etree.ElementTree as ET
-
-        root = ET.parse(urdf_path).getroot()
-        _NO_INERTIAL_CACHE[urdf_path] = tuple(
-            l.get("name") for l in root.findall("link") if l.find("inertial") is None)
-    return _NO_INERTIAL_CACHE[urdf_path]
-
-
 def _base_link_pose(body: int, cid: int) -> Tuple[np.ndarray, np.ndarray]:
     pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=cid)  # inertial frame
     lpos, lorn = p.getDynamicsInfo(body, -1, physicsClientId=cid)[3:5]

@@ -1,125 +1,237 @@
-"""The "open a drawer" scene: a robot at the origin and a chest of drawers in front of it.
+"""A simulated scene: a robot and the objects a task binds, each built from its model.
 
-:func:`build_drawer_scene` places the chest so that its closed handle centre
-(``chest/handle_rest``) lies at a seed-random point of the robot's ``handle_reach`` box,
-with a seed-random yaw of the chest within +-``max_yaw`` (default 10 deg) about facing the
-robot (body x = world -x).  Same seed -> same scene.
+Objects are built through *object kinds* registered by knowledge-base class
+(:func:`register_kind`): the kind of an object is the one registered for its most specific
+class.  :class:`ArticulatedKind` (registered for ``rh:Object``) builds any object whose links
+have geometry (``sim/articulated.py``); a deformable dough or a camera-tracked object adds a
+kind of its own, with no change here or in the run loop.
+
+Placement (:func:`build_scene`) belongs to the scene, not to the robot or the object:
+
+* the object stands on the floor, or on a support of its modelled height
+  (``rh:supportHeight``) that the scene builds under it; it is never lifted or sunk to suit
+  a robot;
+* ``near``: the robot stands at the origin facing +x; the object faces it, turned by a
+  seed-drawn yaw within ±10°, placed so that its *anchor* (the feature playing the task's
+  placement role, a handle point) lies at a seed-drawn point of the robot's reach region
+  (``rh:reachRegion``, x and y); the anchor's height is the object's own, and a robot that
+  does not reach it is told so (:class:`PlacementError`);
+* ``far``: the anchor is 1.5-3 m from the robot at a seed-drawn bearing, the object facing
+  the robot; a mobile robot must go there first.
+
+Same seed, same scene.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
-from typing import Dict, Optional, Tuple
+from typing import Dict, Mapping, Optional, Protocol, Sequence, Tuple
 
 import numpy as np
+from .world import quiet_stdout as _quiet  # noqa: F401  (imports pybullet silently first)
+import pybullet as p  # noqa: E402
 
+from .articulated import ArticulatedModel, SimObject, UnbuildableObjectError, load_articulated
 from .bullet_robot import BulletRobot
-from .chest import ChestBody, ChestModel, load_chest
-from .robots import RobotDescription, robot_description
+from .platform import PlatformModel
 from .world import World
 
-__all__ = ["DrawerScene", "build_drawer_scene", "DEFAULT_MAX_YAW"]
+__all__ = ["Scene", "ObjectKind", "ArticulatedKind", "register_kind", "kind_for", "build_scene",
+           "PlacementError", "PLACEMENTS", "MAX_YAW", "FAR_DISTANCE", "object_model"]
 
-DEFAULT_MAX_YAW = np.deg2rad(10.0)  #: rad
+PLACEMENTS = ("near", "far")
+MAX_YAW = math.radians(10.0)  #: rad, the object's yaw about facing the robot squarely
+FAR_DISTANCE = (1.5, 3.0)  #: m, robot base to the anchor for ``far``
+
+
+class PlacementError(ValueError):
+    """The scene cannot put the object where the robot can act on it (the message says why)."""
+
+
+class ObjectKind(Protocol):
+    """How the simulation builds objects of one knowledge-base class."""
+
+    kb_class: str  # the class's local name (rh:<kb_class>)
+
+    def model_from_kb(self, kb, name: str):
+        """The object's simulation model; raises UnbuildableObjectError saying what is missing."""
+
+    def build(self, world: World, model, position: Sequence[float], yaw: float):
+        """Load the object with its root at ``position``, turned by ``yaw``; returns a
+        :class:`~sim.articulated.SimObject`-like body (link_state, published_values)."""
+
+
+class ArticulatedKind:
+    """Any object whose links have geometry (``sim/articulated.py``)."""
+
+    kb_class = "Object"
+
+    def model_from_kb(self, kb, name: str) -> ArticulatedModel:
+        return ArticulatedModel.from_kb(kb, name)
+
+    def build(self, world: World, model: ArticulatedModel, position, yaw: float) -> SimObject:
+        return load_articulated(world, model, position=position, yaw=yaw)
+
+
+_KINDS: Dict[str, ObjectKind] = {}
+
+
+def register_kind(kind: ObjectKind) -> None:
+    """Register the kind that builds objects of ``kind.kb_class`` (and its subclasses)."""
+    _KINDS[kind.kb_class] = kind
+
+
+register_kind(ArticulatedKind())
+
+
+def kind_for(kb, obj: str) -> ObjectKind:
+    """The kind registered for the most specific class of ``obj`` (UnbuildableObjectError if
+    none: no class of it has a kind)."""
+    from rdflib import RDF, RDFS
+
+    from ontology.kb import RH
+
+    g = kb.graph
+    types = [t for t in g.objects(RH[obj], RDF.type) if str(t).startswith(str(RH))]
+    candidates = []
+    for t in types:
+        local = str(t)[len(str(RH)):]
+        if local in _KINDS:
+            depth = len(set(g.transitive_objects(t, RDFS.subClassOf)))
+            candidates.append((depth, local))
+    if not candidates:
+        raise UnbuildableObjectError(f"{obj}: the simulation has no object kind for its classes")
+    return _KINDS[max(candidates)[1]]
+
+
+def object_model(kb, obj: str):
+    """The simulation model of the knowledge-base object ``obj``, through its kind."""
+    return kind_for(kb, obj).model_from_kb(kb, obj)
+
+
+def _rz(yaw: float) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 @dataclass
-class DrawerScene:
-    """Result of :func:`build_drawer_scene`.
-
-    Attributes
-    ----------
-    world, robot, chest:
-        The world, the :class:`~sim.bullet_robot.BulletRobot` (at home posture) and the
-        :class:`~sim.chest.ChestBody`.
-    objects:
-        ``{scene_name: chest}`` - object name -> body, as task programs name them
-        (``chest`` for the shipped chest of drawers).
-    seed:
-        The seed the scene was drawn from.
-    handle_position:
-        World position [m] of the closed handle centre (= ``chest/handle_rest`` origin).
-    chest_yaw_offset:
-        Seed-random yaw [rad] of the chest relative to facing the robot squarely.
-    """
+class Scene:
+    """A built scene: the world, the robot, the objects by scene name and what the scene
+    drew from its seed (``anchor``: the world position of the placement feature)."""
 
     world: World
     robot: BulletRobot
-    chest: ChestBody
+    objects: Dict[str, object]
     seed: int
-    handle_position: np.ndarray
-    chest_yaw_offset: float
-    objects: Dict[str, ChestBody] = field(default_factory=dict)
-    scene_name: str = "chest"
+    placement: str
+    anchor: np.ndarray
+    object_yaw: float
+    supports: list = field(default_factory=list)
 
-    def object_link_state(self, object_name: str, link: str
-                          ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """``(pos, R, v_lin, w_ang)`` in world of link ``link`` of object ``object_name``."""
+    def link_state(self, frame: str) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(pos, R, v, w)`` in the world of ``<object>/<link>`` (the simulation's truth)."""
+        obj, _, link = frame.partition("/")
         try:
-            obj = self.objects[object_name]
+            body = self.objects[obj]
         except KeyError:
-            raise KeyError(f"unknown object {object_name!r}; objects: {sorted(self.objects)}") from None
-        return obj.link_state(link)
+            raise KeyError(f"unknown object {obj!r}; objects: {sorted(self.objects)}") from None
+        return body.link_state(link)
 
-    def published_values(self) -> Dict[str, float]:
-        """Scalar values a task program can read (external monitors), by name.
+    def object_values(self) -> Dict[str, float]:
+        """What the objects publish: ``<object>/<joint>`` for every joint, latches."""
+        out: Dict[str, float] = {}
+        for body in self.objects.values():
+            out.update(body.published_values())
+        return out
 
-        ``<scene name>/drawer_joint`` (``chest/drawer_joint``): drawer opening [m];
-        ``robot/grip_force``: the smaller of the two finger pads' normal forces on the
-        handle [N] (a gripper's pad pressure sensing: positive only when both fingers
-        press the handle).
-        """
-        contacts = self.robot.finger_contacts(self.chest.id, self.chest.link_index("handle"))
-        return {f"{self.scene_name}/drawer_joint": self.chest.drawer_opening(),
-                "robot/grip_force": min(contacts["finger_left"], contacts["finger_right"])}
+    def robot_signals(self) -> Dict[str, float]:
+        """``robot/grip_force``: the smaller of the two finger pads' normal forces on anything
+        but the robot (pad pressure sensing: positive only when both fingers press);
+        ``robot/base_tilt``: the angle of the base's z axis from the vertical [rad];
+        ``robot/base_height``: the base origin's height [m]."""
+        r = self.robot
+        P, R, _ = r.base_state()
+        out = {"robot/base_tilt": float(math.acos(max(-1.0, min(1.0, R[2, 2])))),
+               "robot/base_height": float(P[2])}
+        if r.description.gripper is not None:
+            pads = r.finger_contacts(None)
+            out["robot/grip_force"] = min(pads["finger_left"], pads["finger_right"])
+        return out
 
     def step(self, n: int = 1) -> None:
         self.world.step(n)
 
-    def render(self, world: Optional[World] = None, *, width: int = 320, height: int = 240) -> np.ndarray:
-        """An RGB frame looking at the robot and the chest from the side (for run.gif)."""
-        world = world or self.world
-        target = 0.5 * (np.asarray(self.handle_position, float) + np.array([0.0, 0.0, 0.5]))
-        return world.render_rgb(width, height, target=target, distance=1.6, yaw=-25.0, pitch=-20.0)
+    def render(self, width: int = 320, height: int = 240) -> np.ndarray:
+        """An RGB frame looking at the robot and the object from the side (for run.gif)."""
+        base = self.robot.base_state()[0]
+        target = 0.5 * (np.asarray(self.anchor, float) + np.array([base[0], base[1], 0.5]))
+        span = float(np.linalg.norm(self.anchor[:2] - base[:2]))
+        return self.world.render_rgb(width, height, target=target, distance=max(1.6, 1.2 + span),
+                                     yaw=-25.0 + math.degrees(self.object_yaw - math.pi), pitch=-20.0)
 
 
-def _rz(yaw: float) -> np.ndarray:
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+def _support(world: World, model: ArticulatedModel, position: np.ndarray, yaw: float) -> Optional[int]:
+    """A stand under the object (its root's footprint) from the floor to its support height."""
+    h = model.support_height
+    if h <= 1e-6:
+        return None
+    lo, hi = model.footprint()
+    half = np.array([(hi[0] - lo[0]) / 2, (hi[1] - lo[1]) / 2, h / 2])
+    if not np.all(half[:2] > 0):
+        return None
+    centre_local = np.array([(hi[0] + lo[0]) / 2, (hi[1] + lo[1]) / 2, 0.0])
+    c = position + _rz(yaw) @ centre_local
+    cid = world.client
+    col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half.tolist(), physicsClientId=cid)
+    vis = p.createVisualShape(p.GEOM_BOX, halfExtents=half.tolist(), rgbaColor=[0.45, 0.45, 0.48, 1],
+                              physicsClientId=cid)
+    return p.createMultiBody(0.0, col, vis, [c[0], c[1], h / 2], p.getQuaternionFromEuler([0, 0, yaw]),
+                             physicsClientId=cid)
 
 
-def build_drawer_scene(world: World, robot_description_or_name, *, seed: int,
-                       chest_model: Optional[ChestModel] = None, scene_name: str = "chest",
-                       max_yaw: float = DEFAULT_MAX_YAW) -> DrawerScene:
-    """Build the drawer scene in ``world``.
+def build_scene(world: World, platform: PlatformModel, models: Sequence, *, seed: int,
+                placement: str = "near", anchor_role: str = "HandlePoint", kinds: Sequence[ObjectKind] = ()) -> Scene:
+    """Build the robot and the task's objects in ``world`` (see the module docstring).
 
-    Parameters
-    ----------
-    world:
-        A fresh :class:`~sim.world.World`.
-    robot_description_or_name:
-        A :class:`~sim.robots.RobotDescription` or a registry name (``"panda"``, ``"pr2"``).
-    seed:
-        Seeds ``numpy.random.default_rng``: handle point uniform in the reach box, then
-        chest yaw offset uniform in ``[-max_yaw, max_yaw]``.
-    chest_model:
-        Defaults to ``ChestModel()`` (the shipped ``chest_of_drawers``); a knowledge-base
-        object's model comes from :meth:`sim.chest.ChestModel.from_kb`.
-    scene_name:
-        The object's name in programs (its frames are ``<scene_name>/<link>``).
+    ``models`` are the objects' simulation models, the task's own object first (only that
+    one is placed for now: a task that binds further objects needs their kinds to place
+    them); ``kinds`` the kind of each (default: articulated).
     """
-    desc: RobotDescription = (robot_description(robot_description_or_name)
-                              if isinstance(robot_description_or_name, str)
-                              else robot_description_or_name)
-    model = chest_model or ChestModel()
+    if placement not in PLACEMENTS:
+        raise PlacementError(f"unknown placement {placement!r} (known: {', '.join(PLACEMENTS)})")
+    if not models:
+        raise PlacementError("no object to place")
+    if len(models) > 1:
+        raise UnbuildableObjectError("the scene places the task's own object only; the task binds "
+                                     f"{len(models) - 1} more object(s), which have no placement yet")
+    model = models[0]
+    kind = kinds[0] if kinds else _KINDS["Object"]
     rng = np.random.default_rng(int(seed))
-    lo, hi = (np.asarray(v, float) for v in desc.handle_reach)
-    handle = rng.uniform(lo, hi)              # robot base frame == world (base at origin)
-    dyaw = float(rng.uniform(-max_yaw, max_yaw))
-
-    robot = BulletRobot(world, desc)
-    yaw = np.pi + dyaw                       # chest front (body x) faces the robot
-    position = handle - _rz(yaw) @ model.handle_rest_position
-    chest = load_chest(world, model, position=position, yaw=yaw)
-    return DrawerScene(world=world, robot=robot, chest=chest, seed=int(seed),
-                       handle_position=handle, chest_yaw_offset=dyaw,
-                       objects={scene_name: chest}, scene_name=scene_name)
+    anchor_local = model.feature_position(anchor_role)
+    if anchor_local is None:
+        raise PlacementError(f"{model.name} has no feature playing {anchor_role}, which the scene places by")
+    dyaw = float(rng.uniform(-MAX_YAW, MAX_YAW))
+    z = model.support_height + float(anchor_local[2])
+    if placement == "near":
+        if platform.reach is None:
+            raise PlacementError(f"{platform.name} has no reach region (rh:reachRegion) to place {model.name} in")
+        lo, hi = platform.reach.lower, platform.reach.upper
+        xy = rng.uniform(lo[:2], hi[:2])
+        if not lo[2] - 1e-9 <= z <= hi[2] + 1e-9:
+            raise PlacementError(
+                f"{model.name}'s {anchor_role} is {z:.2f} m high (on a {model.support_height:.2f} m support), "
+                f"outside {platform.name}'s reach of {lo[2]:.2f}-{hi[2]:.2f} m")
+        anchor = np.array([xy[0], xy[1], z])
+        yaw = math.pi + dyaw
+    else:
+        distance = float(rng.uniform(*FAR_DISTANCE))
+        bearing = float(rng.uniform(-math.pi, math.pi))
+        anchor = np.array([distance * math.cos(bearing), distance * math.sin(bearing), z])
+        yaw = bearing + math.pi + dyaw
+    position = anchor - _rz(yaw) @ np.asarray(anchor_local, float)
+    position[2] = model.support_height
+    robot = BulletRobot(world, platform)
+    body = kind.build(world, model, position, yaw)
+    supports = [s for s in [_support(world, model, position, yaw)] if s is not None]
+    return Scene(world=world, robot=robot, objects={model.scene_name: body}, seed=int(seed),
+                 placement=placement, anchor=anchor, object_yaw=yaw, supports=supports)

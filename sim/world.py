@@ -123,6 +123,7 @@ class World:
         self.gui = bool(gui)
         self.time_step = float(time_step)
         self._steps = 0
+        self._pre_step: list = []
         cid = self.client
         p.resetSimulation(physicsClientId=cid)
         p.setGravity(*[float(g) for g in gravity], physicsClientId=cid)
@@ -138,10 +139,19 @@ class World:
 
     # ------------------------------------------------------------------ stepping
     def step(self, n: int = 1) -> None:
-        """Advance the physics by ``n`` steps of :attr:`time_step` seconds."""
+        """Advance the physics by ``n`` steps of :attr:`time_step` seconds, calling the
+        pre-step callbacks (:meth:`add_pre_step`) before each."""
+        hooks = self._pre_step
         for _ in range(int(n)):
+            for hook in hooks:
+                hook()
             p.stepSimulation(physicsClientId=self.client)
         self._steps += int(n)
+
+    def add_pre_step(self, hook) -> None:
+        """Call ``hook()`` before every physics step (a spring's force: PyBullet clears
+        external forces after each step)."""
+        self._pre_step.append(hook)
 
     @property
     def time(self) -> float:

@@ -351,7 +351,7 @@ def test_max_sim_time_transition_time_is_the_run_end():
     program = program_from_data(drawer_data())
     res = run_program(program, RunConfig(max_sim_time=0.3), progress=lambda m: None)
     assert res.final_state == "failure"
-    assert res.transitions[-1]["event"] == "timeout"
+    assert res.transitions[-1]["event"] == "budget"  # the run must end: straight to failure
     assert res.transitions[-1]["t"] <= res.sim_time_s + 1e-9
 
 

@@ -510,17 +510,17 @@ def test_expressions_read_only_through_a_composite_are_batch_evaluated(urdf):
     """The task's batch of expressions includes those of a composite's members."""
     ctrl = _composite_controller(urdf, {
         "touching": TOUCHING, "late": LATE,
-        "far": {"type": "expression", "expression": "grasp_to_initial_handle", "comparison": "GREATER",
+        "far": {"type": "expression", "expression": "handle_displacement", "comparison": "GREATER",
                 "lower": 5.0, "event": "far"},
         "far_or_late": {"type": "any", "monitors": ["far", "late"], "event": "e1"},
         "outer": {"type": "all", "monitors": ["touching", "far_or_late"], "event": "e2"},
     }, ["outer"])
     index = ctrl._task_batch("approach").index
-    assert "grasp_to_initial_handle" in index and "finger_distance" in index
+    assert "handle_displacement" in index and "finger_distance" in index
     ctrl.new_step(np.zeros(ctrl.n))
     value = ctrl.monitored_value(ctrl.monitor_runtime("far"), {})
     ctrl.new_step(np.zeros(ctrl.n))
-    assert value == pytest.approx(ctrl.expression_value("grasp_to_initial_handle").value, abs=1e-12)
+    assert value == pytest.approx(ctrl.expression_value("handle_displacement").value, abs=1e-12)
 
 
 def test_a_shared_member_is_evaluated_once_per_step(urdf, monkeypatch):

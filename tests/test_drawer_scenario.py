@@ -24,7 +24,6 @@ import pytest
 from controller.language import JointExpression, load_program, program_from_data
 from planner.cli import main
 from planner.runner import RunConfig, run_program
-from sim.robots import robot_description
 
 DRAWER = Path(__file__).resolve().parent / "data" / "drawer_program.json"
 ROBOTS = ("panda", "pr2")
@@ -32,8 +31,9 @@ SEEDS = (0, 1, 2)
 DRAWER_TRAVEL = 0.30  # [m]
 MIN_OPENING = 0.15  # [m]
 EXPECTED_PATH = [("S.1", "S.2", "approached"), ("S.2", "S.3", "grasped"), ("S.3", "success", "opened")]
-SUMMARY_KEYS = {"success", "task", "object", "robot", "seed", "program", "feasibility", "final_state",
-                "sim_time_s", "wall_time_s", "transitions", "q_final", "scene_values"}
+SUMMARY_KEYS = {"success", "robot_success", "world", "task", "object", "robot", "seed", "program",
+                "program_name", "feasibility", "final_state", "sim_time_s", "sim_time_budget_s", "wall_time_s",
+                "transitions", "q_final", "scene_values", "interrupted", "placement", "scene"}
 
 
 @dataclass
@@ -81,8 +81,11 @@ def test_run_succeeds_with_the_emitted_program(run):
     assert run.rc == 0, (s["final_state"], s["transitions"], s.get("faults"))
     assert run.stdout.startswith("SUCCESS: S.1 -> S.2 -> S.3 -> success")
     assert SUMMARY_KEYS <= set(s)
-    assert s["success"] is True
+    assert s["success"] is True and s["robot_success"] is True and s["interrupted"] is False
     assert s["final_state"] == "success"
+    # the world judges too: the drawer is open by the task's goal, measured in the physics
+    assert s["world"]["goal"] == "chest/drawer_joint >= 0.18" and s["world"]["met"] is True
+    assert s["world"]["value"] == s["scene_values"]["chest/drawer_joint"] >= 0.18
     assert (s["task"], s["object"], s["robot"], s["seed"]) == ("open_drawer", "chest_of_drawers", run.robot, run.seed)
     assert s["program"] == "knowledge base" and s["feasibility"]["feasible"] is True
     # the program that ran is the knowledge base's, which tests/test_knowledge.py holds
@@ -114,8 +117,11 @@ def test_drawer_opened_through_the_physics(run):
 def test_q_final_within_urdf_limits(run):
     import pinocchio as pin
 
-    desc = robot_description(run.robot)
-    model = pin.buildModelFromUrdf(desc.urdf_path())
+    from ontology.kb import KnowledgeBase
+    from sim.platform import PlatformModel
+
+    desc = PlatformModel.from_kb(KnowledgeBase.load(), run.robot)
+    model = pin.buildModelFromUrdf(desc.urdf)
     q = run.summary["q_final"]
     assert all(math.isfinite(v) for v in q.values())
     checked = 0

@@ -1,0 +1,155 @@
+"""From a goal on the command line to what a run needs: :class:`RunPlan`.
+
+``robohow run TASK --robot R [--object O] [--program FILE]`` asks the knowledge base first
+(feasibility; a request for help when the robot cannot), takes the program it emits (or the
+file, with the platform's own safety constraints added), and reads the simulation models
+of the robot and of the task's objects from the knowledge base, with the task's goal as the
+world will judge it.  :func:`resolve_run` returns the plan, or the exit code to stop with.
+"""
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass, field
+from typing import Optional
+
+from planner.console import EXIT_BAD_INPUT, EXIT_FAILED, CommandError
+from planner.console import err as _note
+from planner.console import report_program_errors
+
+__all__ = ["RunPlan", "WorldGoal", "resolve_run", "world_goal"]
+
+
+@dataclass(frozen=True)
+class WorldGoal:
+    """The task's goal as the simulated world measures it: ``value`` (a published name,
+    ``chest/drawer_joint``) at least ``lower`` (and at most ``upper`` when given)."""
+
+    value: str
+    lower: Optional[float] = None
+    upper: Optional[float] = None
+    text: str = ""
+
+    def met(self, values: dict) -> Optional[bool]:
+        v = values.get(self.value)
+        if v is None:
+            return None
+        return (self.lower is None or v >= self.lower) and (self.upper is None or v <= self.upper)
+
+
+@dataclass
+class RunPlan:
+    task: str
+    object: str
+    program: object  # controller.language.Program
+    program_source: str  # "knowledge base" or the file
+    program_data: Optional[dict]  # what program.json holds
+    feasibility: dict
+    platform: object  # sim.platform.PlatformModel
+    models: list  # the task's objects' simulation models, its own first
+    kinds: list
+    anchor_role: str = "HandlePoint"
+    goal: Optional[WorldGoal] = None
+    notes: list = field(default_factory=list)
+
+
+def world_goal(kb, task: str, model) -> Optional[WorldGoal]:
+    """The task's rh:hasGoal for the object ``model``: the joint that moves the feature
+    playing its rh:goalRole, at least rh:lower (or a published value rh:goalValue)."""
+    from ontology.kb import RH
+
+    g = kb.graph
+    goal = g.value(RH[task], RH.hasGoal)
+    if goal is None:
+        return None
+
+    def num(prop):
+        v = g.value(goal, RH[prop])
+        return None if v is None else float(v.toPython())
+
+    lower, upper = num("lower"), num("upper")
+    value = g.value(goal, RH.goalValue)
+    if value is not None:
+        name = str(value).replace("{object}", model.scene_name)
+    else:
+        role = g.value(goal, RH.goalRole)
+        feature = model.feature(kb.name(role)) if role is not None else None
+        joint = model.moving_joint(feature.link) if feature is not None else None
+        if joint is None:
+            return None
+        name = f"{model.scene_name}/{joint.name}"
+    bounds = " and ".join(x for x in (f">= {lower:g}" if lower is not None else "",
+                                      f"<= {upper:g}" if upper is not None else "") if x)
+    return WorldGoal(name, lower, upper, f"{name} {bounds}")
+
+
+def resolve_run(args, reasoner) -> RunPlan | int:
+    """The plan of ``robohow run`` (planner.cli.cmd_run), or the exit code to stop with (the
+    message is printed)."""
+    from controller.language import ProgramError, load_program, program_from_data
+    from planner.kb_cli import _names, print_request_for_help
+    from ontology.kb import KnowledgeBaseError
+    from sim.articulated import UnbuildableObjectError
+    from sim.platform import PlatformModel, PlatformModelError
+    from sim.scene import kind_for
+
+    task = "open_drawer" if args.task == "drawer" else args.task  # the scenario's old name
+    args.task = task
+    _names(reasoner, args)
+    kb = reasoner.kb
+    obj = args.object or reasoner.default_object(task)
+    program_source = "knowledge base"
+    if args.program:
+        try:
+            program = load_program(args.program)
+        except ProgramError as exc:
+            report_program_errors(exc, args.program)
+            return EXIT_BAD_INPUT
+        f = reasoner.program_feasibility(program, robot=args.robot)
+        program_source = str(args.program)
+    else:
+        f = reasoner.feasibility(task, robot=args.robot, obj=obj)
+        program = None
+    object_side = [c for a in f.actions for c in a.missing if c[-1]["step"] in ("no_feature", "beyond_limit")]
+    if not f.feasible and object_side:
+        # the override is for what the robot lacks; no program binds a feature the object
+        # lacks, and none opens a drawer further than it goes
+        print_request_for_help(reasoner, f)
+        return EXIT_FAILED
+    if not f.feasible:
+        if args.no_feasibility_check:
+            _note(f"the knowledge base says {args.robot} cannot do this; running anyway (--no-feasibility-check):")
+            for line in f.explanations():
+                print(f"  - {line}", file=sys.stderr)
+        else:
+            print_request_for_help(reasoner, f, override=True)
+            return EXIT_FAILED
+    elif not args.quiet:
+        what = f"{task} on {obj}" if not args.program else f"the program {program.name!r}"
+        _note(f"the knowledge base says {args.robot} can do {what}")
+    try:
+        platform = PlatformModel.from_kb(kb, args.robot)
+    except PlatformModelError as exc:
+        raise CommandError(f"cannot run: {exc}") from None
+    try:
+        kind = kind_for(kb, obj)
+        model = kind.model_from_kb(kb, obj)
+    except UnbuildableObjectError as exc:
+        raise CommandError(f"cannot simulate {obj}: {exc}") from None
+    try:
+        if program is None:  # the emitted program has the platform's safety constraints
+            data = reasoner.spec(task, robot=args.robot, obj=obj, check=False)
+        else:  # a hand-written program runs with them too
+            data = reasoner.with_platform(program.model_dump(mode="json", exclude_unset=True), robot=args.robot)
+        program = program_from_data(data)
+    except (ProgramError, KnowledgeBaseError) as exc:
+        raise CommandError(f"{args.robot}'s safety constraints do not fit the program: {exc}") from None
+    return RunPlan(task=task, object=obj, program=program, program_source=program_source, program_data=data,
+                   feasibility=f.to_json(), platform=platform, models=[model], kinds=[kind],
+                   anchor_role=_placement_role(kb, task), goal=world_goal(kb, task, model))
+
+
+def _placement_role(kb, task: str) -> str:
+    from ontology.kb import RH
+
+    role = kb.graph.value(RH[task], RH.placementRole)
+    return kb.name(role) if role is not None else "HandlePoint"

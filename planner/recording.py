@@ -1,0 +1,76 @@
+"""Recorders of a run: what the run loop hands each control step to (planner/runner.py).
+
+:class:`TraceRecorder` keeps the rows of ``trace.csv``: time, state, the value of every
+expression of the program, every monitored value, every constraint's set-point, the force
+along force-regulated constraints, the values the sources publish and the QP residuals.
+:class:`VideoRecorder` keeps frames for ``run.gif``.  Neither is part of the loop: a run
+without video has no video recorder.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from controller.language import FORCE_BEHAVIOURS, JointExpression, Program
+
+__all__ = ["TraceRecorder", "VideoRecorder"]
+
+
+class TraceRecorder:
+    def __init__(self):
+        self.header: list[str] = []
+        self.rows: list[list] = []
+
+    def start(self, controller, program: Program, external: dict) -> None:
+        self.program = program
+        self.controller = controller
+        self.exprs = [n for n, e in program.expressions.items()
+                      if not (isinstance(e, JointExpression) and e.joint == "*")]
+        self.monitors = list(program.monitors)
+        star = {c for c, spec in program.constraints.items()
+                if isinstance(program.expressions[spec.expression], JointExpression)
+                and program.expressions[spec.expression].joint == "*"}
+        self.constraints = [c for c in program.constraints if c not in star]
+        self.forces = [c for c, spec in program.constraints.items() if spec.behaviour in FORCE_BEHAVIOURS and c not in star]
+        self.published = sorted(k for k in external if k != "state_time")
+        self.runtime = {name: controller.monitor_runtime(name) for name in self.monitors}
+        self.header = (["t", "state"] + self.exprs + [f"monitor.{m}" for m in self.monitors]
+                       + [f"setpoint.{c}" for c in self.constraints] + [f"force.{c}" for c in self.forces]
+                       + [f"scene.{k}" for k in self.published] + ["qp.primary_residual", "qp.auxiliary_residual"])
+
+    def record(self, step) -> None:
+        c, program, external = self.controller, self.program, step.external
+        row = [round(step.t, 6), step.state]
+        row.extend(c.expression_value(name).value for name in self.exprs)
+        row.extend(c.monitored_value(self.runtime[name], external) for name in self.monitors)
+        row.extend(c.last_setpoints.get(name, math.nan) for name in self.constraints)
+        task = program.tasks[step.machine.task] if not step.finished else None
+        active = set(task.primary + task.safety + task.auxiliary) if task else set()
+        row.extend(c.expression_force(program.constraints[name].expression) if name in active else math.nan
+                   for name in self.forces)
+        row.extend(external.get(k, math.nan) for k in self.published)
+        residuals = step.result.residuals if step.result is not None else {}
+        row.extend((residuals.get("primary", math.nan), residuals.get("auxiliary", math.nan)))
+        self.rows.append(row)
+
+
+class VideoRecorder:
+    """A frame every ``period`` seconds of simulated time, and the last one."""
+
+    def __init__(self, scene, period: float = 0.1):
+        self.scene, self.period = scene, period
+        self.frames: list[np.ndarray] = []
+        self._next = 0.0
+
+    def start(self, controller, program, external) -> None:
+        self._next = 0.0
+
+    def record(self, step) -> None:
+        if step.t + 1e-9 >= self._next:
+            self.frames.append(self.scene.render())
+            self._next += self.period
+
+    def finish(self) -> list[np.ndarray]:
+        self.frames.append(self.scene.render())
+        return self.frames

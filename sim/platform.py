@@ -1,0 +1,456 @@
+"""A robot platform as the simulation and the controller need it, read from the knowledge base.
+
+:meth:`PlatformModel.from_kb` reads a platform's model (``ontology/platforms.ttl``, or a
+platform file added with ``robohow kb add``; VOCABULARY.md, "Platform models"): its URDF,
+the joints the controller drives (the chains of its arms, legs and torso and its gripper's
+master joint), the generic frames (``robot/tool``, ``robot/left_sole``, ...), the gripper,
+the start posture, motor limits, the reach region and the control defaults.  Nothing about
+a particular robot is written in Python: a new robot is a knowledge-base file.
+
+Conventions
+-----------
+* Units: metres, radians, seconds, newtons, newton-metres.
+* A frame is ``(parent URDF link, xyz [m], rpy [rad])``: ``T_world_parent * T(xyz, rpy)``,
+  rpy in the URDF convention (``R = Rz(yaw) Ry(pitch) Rx(roll)``).
+* ``tool``: origin at the centre of the grasp between the finger pads; z = approach
+  direction; y = the axis the fingers close along (``finger_left`` on the +y side).
+* ``finger_left`` / ``finger_right``: centres of the inner pad surfaces.
+* The base kind follows from the components: legs -> ``floating`` (pinocchio free-flyer,
+  the robot stands on its feet in the physics); a mobile base -> ``planar`` (pinocchio
+  planar root; a differential drive adds the no-lateral-motion constraint through its
+  safety template); none -> ``fixed``.
+"""
+from __future__ import annotations
+
+import importlib.util
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Mapping, Optional, Tuple
+
+from .urdf import FootBox, Urdf, UrdfError, mapping_of, parse_numbers, parse_pairs
+
+__all__ = ["PlatformModel", "GripperModel", "Region", "FrameOffset", "PlatformModelError",
+           "erd_robots_dir", "BASE_DOFS", "simulated_platforms"]
+
+Vec3 = Tuple[float, float, float]
+
+#: names of the controller's base variables (velocities in the base frame, pinocchio's
+#: convention for its planar and free-flyer root joints)
+BASE_DOFS = {
+    "fixed": (),
+    "planar": ("base_x", "base_y", "base_yaw"),
+    "floating": ("base_x", "base_y", "base_z", "base_roll", "base_pitch", "base_yaw"),
+}
+#: QP box of the base variables [m/s, rad/s]: wide; the platform's safety template holds
+#: the real base velocity limits
+BASE_VELOCITY_BOX = {"planar": (1.0, 1.0, 2.0), "floating": (10.0,) * 6}
+
+
+class PlatformModelError(ValueError):
+    """A platform the simulation cannot set up from its knowledge-base model (the message
+    says what is missing or wrong)."""
+
+
+def _interp(x: float, xs, ys) -> float:
+    if x <= xs[0]:
+        return ys[0]
+    for (x0, y0), (x1, y1) in zip(zip(xs, ys), zip(xs[1:], ys[1:])):
+        if x <= x1:
+            return y0 + (y1 - y0) * (x - x0) / (x1 - x0)
+    return ys[-1]
+
+
+def _ro(d: Mapping) -> Mapping:
+    return MappingProxyType(dict(d))
+
+
+@dataclass(frozen=True)
+class FrameOffset:
+    """A generic frame on a URDF link (see the module docstring)."""
+
+    parent_link: str
+    xyz: Vec3 = (0.0, 0.0, 0.0)
+    rpy: Vec3 = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class Region:
+    """An axis-aligned box: ``centre`` and ``size`` (x, y, z) [m]."""
+
+    centre: Vec3
+    size: Vec3
+
+    @property
+    def lower(self) -> Vec3:
+        return tuple(c - s / 2 for c, s in zip(self.centre, self.size))
+
+    @property
+    def upper(self) -> Vec3:
+        return tuple(c + s / 2 for c, s in zip(self.centre, self.size))
+
+
+@dataclass(frozen=True)
+class GripperModel:
+    """A gripper: its master joint, opening, force, friction and pads.
+
+    ``force`` is the finger motor limit [N or Nm]: the master's velocity motor squeezes
+    with it once blocked (``squeeze_speed``: PyBullet's velocity motor, blocked by a
+    contact, only applies a force that grows with the target speed, so a blocked closing
+    master is commanded at least this speed).  ``squeezing_followers`` are mimic joints of
+    the opposite finger: they get the master's velocity motor and force, so both pads press
+    equally; other followers track the master with position motors.  ``width_table``:
+    ``((master position, pad distance [m]), ...)`` measured in PyBullet.  ``hand_joint``:
+    the joint between arm and hand; the wrench at the tool is what acts beyond it.
+    """
+
+    joints: Tuple[str, ...]
+    open_position: float
+    closed_position: float
+    open_width: float
+    closed_width: float
+    force: float
+    friction: float
+    close_speed: float
+    squeeze_speed: float
+    left_links: Tuple[str, ...]
+    right_links: Tuple[str, ...]
+    width_table: Tuple[Tuple[float, float], ...] = ()
+    pad_stiffness: float = 5000.0
+    pad_damping: float = 100.0
+    squeezing_followers: Tuple[str, ...] = ()
+    hand_joint: Optional[str] = None
+
+    def width_for_position(self, q: float) -> float:
+        qs, ws = zip(*self.width_table)
+        return float(_interp(q, qs, ws))
+
+    def position_for_width(self, width: float) -> float:
+        qs, ws = zip(*self.width_table)
+        return float(_interp(width, ws, qs))
+
+
+@dataclass(frozen=True)
+class PlatformModel:
+    """Everything the simulation and the controller need of one robot (see the module
+    docstring).
+
+    ``controlled_joints`` are the URDF joints the controller drives (not the base
+    variables, :data:`BASE_DOFS`); ``mimic`` maps a follower to ``(master, multiplier,
+    offset)``; ``home`` is the start posture (every other movable joint is held where the
+    URDF zero puts it); ``frames`` the generic frames by alias (``tool``, ``base``,
+    ``reach``, ...); ``joint_force_limits`` replace URDF efforts; ``joint_velocity_limits``
+    are the URDF's; ``control_defaults`` are :class:`controller.behaviours.PlatformDefaults`
+    fields.
+    """
+
+    name: str
+    urdf: str
+    base_link: str
+    base_kind: str
+    controlled_joints: Tuple[str, ...]
+    mimic: Mapping[str, Tuple[str, float, float]]
+    home: Mapping[str, float]
+    frames: Mapping[str, FrameOffset]
+    gripper: Optional[GripperModel]
+    joint_force_limits: Mapping[str, float]
+    joint_velocity_limits: Mapping[str, float]
+    velocity_scale: float
+    reach: Optional[Region]
+    control_defaults: Mapping[str, float] = field(default_factory=lambda: _ro({}))
+    joint_drive: str = "velocity"
+    feet: Tuple[FootBox, ...] = ()
+    drive_force: float = 2000.0
+    erd_robots: Optional[str] = None
+
+    @property
+    def base_dofs(self) -> Tuple[str, ...]:
+        return BASE_DOFS[self.base_kind]
+
+    @property
+    def ft_sensor_joint(self) -> Optional[str]:
+        return self.gripper.hand_joint if self.gripper else None
+
+    def velocity_limit(self, joint: str) -> float:
+        """The controller's velocity bound [m/s or rad/s]: URDF limit x ``velocity_scale``."""
+        return self.joint_velocity_limits[joint] * self.velocity_scale
+
+    def with_mimic(self, values: Mapping[str, float]) -> dict:
+        """``values`` completed with the mimic joints of any master it contains."""
+        out = dict(values)
+        for j, (master, mult, off) in self.mimic.items():
+            if master in out and j not in values:
+                out[j] = mult * out[master] + off
+        return out
+
+    def bullet_urdf(self) -> str:
+        """The URDF PyBullet loads (:func:`sim.urdf.derived_urdf`)."""
+        from .urdf import derived_urdf
+
+        return derived_urdf(self.urdf, erd_robots=self.erd_robots, virtual_base=self.base_kind == "planar",
+                            feet=self.feet)
+
+    # ---------------------------------------------------------------- from the KB
+    @classmethod
+    def from_kb(cls, kb, name: str) -> "PlatformModel":
+        """The model of the platform ``name`` of the knowledge base ``kb`` (an
+        :class:`ontology.kb.KnowledgeBase`); raises :class:`PlatformModelError` naming
+        what is missing."""
+        return _PlatformReader(kb.graph, name).model()
+
+
+def erd_robots_dir() -> Optional[str]:
+    """example-robot-data's ``robots`` directory, located without importing the package
+    (``$ROBOHOW_ERD_ROBOTS`` if set)."""
+    env = os.environ.get("ROBOHOW_ERD_ROBOTS")
+    if env:
+        return env
+    try:
+        spec = importlib.util.find_spec("example_robot_data")
+    except (ImportError, ValueError):
+        spec = None
+    if spec is None or not spec.submodule_search_locations:
+        return None
+    pkg = Path(list(spec.submodule_search_locations)[0])
+    # <prefix>/lib/pythonX.Y/site-packages/example_robot_data -> <prefix>/share/...
+    for cand in (pkg.parents[2] / "share" / "example-robot-data" / "robots",
+                 pkg.parents[3] / "share" / "example-robot-data" / "robots"):
+        if cand.is_dir():
+            return str(cand)
+    return None
+
+
+def simulated_platforms(kb) -> list[str]:
+    """The platforms of ``kb`` with a model the simulation can set up (URDF and base link
+    given), by name."""
+    from ontology.kb import RH
+
+    g = kb.graph
+    return sorted(kb.name(r) for r in set(g.subjects(RH.urdfPath, None))
+                  if g.value(r, RH.baseLinkName) is not None)
+
+
+class _PlatformReader:
+    def __init__(self, graph, name: str):
+        from rdflib import RDF
+
+        from ontology.kb import RH
+
+        self.g, self.RH, self.RDF, self.name = graph, RH, RDF, name
+        self.iri = RH[name]
+        if (self.iri, RDF.type, RH.Platform) not in graph:
+            known = sorted(self.local(s) for s in set(graph.subjects(RDF.type, RH.Platform)))
+            raise PlatformModelError(f"unknown robot {name!r}; known: {', '.join(known)}")
+
+    def local(self, node) -> str:
+        s, ns = str(node), str(self.RH)
+        return s[len(ns):] if s.startswith(ns) else s
+
+    def fail(self, message: str):
+        raise PlatformModelError(f"{self.name}: {message}")
+
+    def text(self, node, prop: str, *, required: bool = False) -> Optional[str]:
+        v = self.g.value(node, self.RH[prop])
+        if v is None and required:
+            self.fail(f"rh:{self.local(node)} has no rh:{prop}; the simulation needs it")
+        return None if v is None else str(v)
+
+    def number(self, node, prop: str, default: Optional[float] = None) -> Optional[float]:
+        v = self.g.value(node, self.RH[prop])
+        if v is None:
+            if default is None:
+                self.fail(f"rh:{self.local(node)} has no rh:{prop}; the simulation needs it")
+            return default
+        try:
+            return float(v.toPython())
+        except (TypeError, ValueError):
+            self.fail(f"rh:{self.local(node)} rh:{prop} {v!r} is not a number")
+
+    def is_a(self, node, cls: str) -> bool:
+        return (node, self.RDF.type, self.RH[cls]) in self.g
+
+    def vec(self, node, props) -> Vec3:
+        return tuple(self.number(node, p, 0.0) for p in props)
+
+    def model(self) -> PlatformModel:
+        g, RH, iri = self.g, self.RH, self.iri
+        erd = self.text(iri, "simulationModel")
+        rel = self.text(iri, "urdfPath")
+        base_link = self.text(iri, "baseLinkName")
+        if rel is None or base_link is None:
+            self.fail("is described for reasoning only (no rh:urdfPath and rh:baseLinkName)")
+        robots = erd_robots_dir()
+        if erd is not None:
+            if robots is None:
+                self.fail("example-robot-data is not installed")
+            path = os.path.join(robots, rel)
+        else:
+            path = rel
+        if not os.path.isabs(path) or not os.path.isfile(path):
+            self.fail(f"its URDF {path} does not exist")
+        try:
+            urdf = Urdf.read(path)
+        except UrdfError as exc:
+            self.fail(str(exc))
+        if base_link != urdf.root_link:
+            self.fail(f"rh:baseLinkName {base_link!r} is not the URDF's root link {urdf.root_link!r}")
+        components = sorted(set(g.objects(iri, RH.hasComponent)), key=str)
+
+        # base kind
+        if any(self.is_a(c, "Leg") for c in components):
+            base_kind = "floating"
+        elif any(self.is_a(c, "MobileBase") for c in components):
+            base_kind = "planar"
+        else:
+            base_kind = "fixed"
+        drive_force = 2000.0
+        for c in components:
+            if self.is_a(c, "MobileBase"):
+                drive_force = self.number(c, "driveForce", drive_force)
+
+        # driven joints: chains and explicit lists of components, then the gripper master
+        driven: list[str] = []
+        try:
+            for c in components:
+                root, tip = self.text(c, "chainRoot"), self.text(c, "chainTip")
+                if (root is None) != (tip is None):
+                    self.fail(f"rh:{self.local(c)} needs both rh:chainRoot and rh:chainTip")
+                if root is not None:
+                    chain = urdf.chain(root, tip)
+                    if not chain:
+                        self.fail(f"rh:{self.local(c)}: no movable joint from {root} to {tip}")
+                    driven += chain
+                names = self.text(c, "jointNames")
+                if names:
+                    for j in names.split():
+                        if not urdf.joint(j).movable:
+                            self.fail(f"rh:{self.local(c)}: joint {j} is not movable")
+                        driven.append(j)
+        except UrdfError as exc:
+            self.fail(str(exc))
+
+        grippers = [c for c in components if self.is_a(c, "Gripper") and self.text(c, "masterJoint")]
+        if len(grippers) > 1:
+            self.fail("more than one gripper has rh:masterJoint; the simulation drives one")
+        gripper = self.gripper(grippers[0], urdf) if grippers else None
+        mimic: dict[str, tuple[str, float, float]] = {}
+        if gripper is not None:
+            driven += list(gripper.joints)
+            text = self.text(grippers[0], "mimicJoints") or ""
+            try:
+                for j, mult, off in parse_pairs(text, f"rh:{self.local(grippers[0])} rh:mimicJoints", 3):
+                    urdf.joint(j)
+                    mimic[j] = (gripper.joints[0], mult, off)
+            except (ValueError, UrdfError) as exc:
+                self.fail(str(exc))
+        if len(set(driven)) != len(driven):
+            self.fail("a joint is driven by two components")
+        controlled = tuple(driven)  # components by name, each chain root to tip, the gripper last
+
+        home = self.pairs(iri, "homePosture", urdf)
+        forces = self.pairs(iri, "jointForceLimits", urdf)
+        frames = self.frames(urdf)
+        frames.setdefault("base", FrameOffset(base_link))
+        reach = None
+        region = g.value(iri, RH.reachRegion)
+        if region is not None:
+            reach = self.region(region)
+            frames["reach"] = FrameOffset(base_link, reach.centre)
+        feet = self.feet(urdf)
+        velocity = {j: urdf.joint(j).velocity for j in controlled}
+        for j, v in velocity.items():
+            if not v > 0:
+                self.fail(f"joint {j} has no velocity limit in the URDF")
+        defaults = {}
+        for prop, field_name in (("positioningPole", "positioning_pole"), ("defaultStiffness", "stiffness"),
+                                 ("contactStiffness", "contact_stiffness")):
+            v = self.number(iri, prop, math.nan)
+            if math.isfinite(v):
+                defaults[field_name] = v
+        drive = self.text(iri, "jointDrive") or "velocity"
+        if drive not in ("velocity", "position"):
+            self.fail(f"rh:jointDrive is {drive!r}; use velocity or position")
+        return PlatformModel(
+            name=self.name, urdf=os.path.realpath(path), base_link=base_link, base_kind=base_kind,
+            controlled_joints=controlled, mimic=_ro(mimic), home=_ro(home), frames=_ro(frames),
+            gripper=gripper, joint_force_limits=_ro(forces), joint_velocity_limits=_ro(velocity),
+            velocity_scale=self.number(iri, "velocityScale", 0.5), reach=reach,
+            control_defaults=_ro(defaults), joint_drive=drive, feet=tuple(feet), drive_force=drive_force,
+            erd_robots=robots)
+
+    def pairs(self, node, prop: str, urdf: Urdf) -> dict[str, float]:
+        text = self.text(node, prop) or ""
+        try:
+            values = mapping_of(parse_pairs(text, f"rh:{prop}"))
+            for j in values:
+                urdf.joint(j)
+        except (ValueError, UrdfError) as exc:
+            self.fail(str(exc))
+        return values
+
+    def region(self, node) -> Region:
+        return Region(self.vec(node, ("x", "y", "z")),
+                      tuple(self.number(node, p) for p in ("depth", "width", "height")))
+
+    def frames(self, urdf: Urdf) -> dict[str, FrameOffset]:
+        out: dict[str, FrameOffset] = {}
+        for f in sorted(set(self.g.objects(self.iri, self.RH.hasFrame)), key=str):
+            role = self.g.value(f, self.RH.aliasOf)
+            lang = self.g.value(role, self.RH.languageName) if role is not None else None
+            if lang is None or not str(lang).startswith("robot/"):
+                self.fail(f"rh:{self.local(f)} has no rh:aliasOf a generic robot frame")
+            alias = str(lang)[len("robot/"):]
+            parent = self.text(f, "parentLinkName", required=True)
+            if not urdf.has_link(parent):
+                self.fail(f"rh:{self.local(f)}: the URDF has no link {parent!r}")
+            if alias in out:
+                self.fail(f"two frames are robot/{alias}")
+            out[alias] = FrameOffset(parent, self.vec(f, ("x", "y", "z")), self.vec(f, ("roll", "pitch", "yaw")))
+        return out
+
+    def feet(self, urdf: Urdf) -> list[FootBox]:
+        out = []
+        for f in sorted(set(self.g.objects(self.iri, self.RH.hasFrame)), key=str):
+            box = self.g.value(f, self.RH.footprint)
+            if box is None:
+                continue
+            region = self.region(box)
+            link = self.text(f, "parentLinkName", required=True)
+            if any(self.vec(f, ("roll", "pitch", "yaw"))):
+                self.fail(f"rh:{self.local(f)}: a footprint needs a sole frame without rotation")
+            offset = self.vec(f, ("x", "y", "z"))
+            joint = next((j for j in urdf.joints.values() if j.child == link), None)
+            out.append(FootBox(link, tuple(o + c for o, c in zip(offset, region.centre)), region.size,
+                               joint.parent if joint is not None else link))
+        return out
+
+    def gripper(self, c, urdf: Urdf) -> GripperModel:
+        n, t = self.number, self.text
+        master = t(c, "masterJoint", required=True)
+        try:
+            if not urdf.joint(master).movable:
+                self.fail(f"gripper master joint {master} is not movable")
+            table = tuple(parse_numbers(t(c, "openingTable") or "", "rh:openingTable"))
+            hand = t(c, "handJoint")
+            if hand is not None:
+                urdf.joint(hand)
+            left = tuple((t(c, "leftPadLinks", required=True)).split())
+            right = tuple((t(c, "rightPadLinks", required=True)).split())
+            for link in left + right:
+                if not urdf.has_link(link):
+                    self.fail(f"pad link {link} is not in the URDF")
+        except (ValueError, UrdfError) as exc:
+            self.fail(str(exc))
+        opened, closed = n(c, "openPosition"), n(c, "closedPosition")
+        width_open, width_closed = n(c, "maxOpening"), n(c, "closedWidth", 0.0)
+        if not table:
+            table = tuple(sorted(((closed, width_closed), (opened, width_open))))
+        return GripperModel(
+            joints=(master,), open_position=opened, closed_position=closed, open_width=width_open,
+            closed_width=width_closed, force=n(c, "fingerForce"), friction=n(c, "padFriction", 1.0),
+            close_speed=n(c, "closeSpeed"), squeeze_speed=n(c, "squeezeSpeed", n(c, "closeSpeed")),
+            left_links=left, right_links=right, width_table=table,
+            pad_stiffness=n(c, "padStiffness", 5000.0), pad_damping=n(c, "padDamping", 100.0),
+            squeezing_followers=tuple((t(c, "squeezingFollowers") or "").split()), hand_joint=hand)
