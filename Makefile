@@ -9,11 +9,15 @@ PYTEST_ARGS ?=
 .PHONY: demo test setup system-deps bench clean
 
 # System packages (Debian/Ubuntu), installed only when missing: python3-venv, a Java
-# runtime for the OWL reasoner (HermiT) and SWI-Prolog for the rules (knowledge/, pyswip).
+# runtime for the OWL reasoner (HermiT), SWI-Prolog for the rules (knowledge/, pyswip), and
+# a JDK and Maven for the OWL API profile check (ontology/owlapi: Maven fetches its jars,
+# java runs its source file, which needs the JDK's compiler).
 system-deps:
 	@missing=""; \
 	$(PYTHON) -c "import venv, ensurepip" >/dev/null 2>&1 || missing="$$missing python3-venv python3-pip"; \
 	command -v java >/dev/null 2>&1 || missing="$$missing default-jre-headless"; \
+	command -v javac >/dev/null 2>&1 || missing="$$missing default-jdk-headless"; \
+	command -v mvn >/dev/null 2>&1 || missing="$$missing maven"; \
 	command -v swipl >/dev/null 2>&1 || missing="$$missing swi-prolog-nox"; \
 	if [ -n "$$missing" ]; then \
 	  echo "installing$$missing (apt-get)"; \
@@ -26,7 +30,9 @@ $(STAMP): pyproject.toml | system-deps
 	$(BIN)/pip install -q -e ".[test,bench]"
 	@touch $(STAMP)
 
+# The OWL API jars go to a cache outside the repo (~/.cache/robohow/owlapi); a no-op once there.
 setup: system-deps $(STAMP)
+	$(BIN)/python -m ontology.owl_profile --fetch
 
 demo: setup
 	$(BIN)/robohow run drawer --robot panda --seed 1 --out runs/demo
