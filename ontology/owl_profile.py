@@ -223,7 +223,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     ap.add_argument("files", nargs="*", type=Path,
                     help=f"Turtle/OWL files (default: every ontology/*.ttl and ${EXTRA_FILES_ENV})")
     ap.add_argument("--catalog", action="append", type=Path,
-                    help=f"XML catalog resolving owl:imports (default: {CATALOG.relative_to(ONTOLOGY_DIR.parent)})")
+                    help="XML catalog resolving owl:imports after the catalog-v001.xml beside each file "
+                         f"(default: {CATALOG.relative_to(ONTOLOGY_DIR.parent)})")
     ap.add_argument("--fetch", action="store_true", help="only fetch the jars into the cache")
     args = ap.parse_args(argv)
     try:
