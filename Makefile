@@ -35,7 +35,7 @@ setup: system-deps $(STAMP)
 	$(BIN)/python -m ontology.owl_profile --fetch
 
 demo: setup
-	$(BIN)/robohow run drawer --robot panda --seed 1 --out runs/demo
+	$(BIN)/robohow run drawer --robot panda --seed 1 --out runs/demo --overwrite
 
 test: setup
 	$(BIN)/python -m pytest -q $(PYTEST_ARGS)
