@@ -224,6 +224,12 @@ class TaskController:
                                f"(controlled: {', '.join(self.kin.controlled_joints)})"))
             if c.behaviour == "position_limit" and isinstance(expr, lang.JointExpression):
                 errors += self._joint_range_errors(name, c, expr)
+            if isinstance(expr, lang.JointExpression) and expr.joint in self.kin.base_dofs \
+                    and c.behaviour != "velocity_limit":
+                errors.append((f"constraints.{name}.behaviour",
+                               f"{expr.joint} is a velocity of the base (in its own frame), which only a "
+                               "velocity_limit can bound; constrain the base's position with expressions "
+                               "on robot/base"))
         for name, m in self.program.monitors.items():
             if isinstance(m, lang.ExpressionMonitor) and m.variable == "FORCE" and self.force_sensor is None:
                 errors.append((f"monitors.{name}.variable", "FORCE needs force measurement; this robot has none"))
@@ -480,17 +486,20 @@ class TaskController:
                              contact_stiffness=d.contact_stiffness)
 
     def _add_joint_block(self, cname: str, c, level: str) -> bool:
-        """Vectorise a ``*`` joint constraint when its behaviour allows; False otherwise."""
+        """Vectorise a ``*`` joint constraint when its behaviour allows; False otherwise.
+        ``*`` is every controlled *joint*: a moving base's variables are velocities, not
+        joints."""
         d = self.defaults
         lo_lim, hi_lim = self.kin.lower_limits, self.kin.upper_limits
         k_all = np.arange(self.n)
+        joints = k_all >= len(self.kin.base_dofs)
         if c.behaviour == "positioning" and c.trajectory is None and c.target != "current":
             if c.target == "centre":  # joints without limits (continuous) have no centre
                 bounded = np.isfinite(lo_lim) & np.isfinite(hi_lim)
                 target = np.where(bounded, 0.5 * (np.where(bounded, lo_lim, 0) + np.where(bounded, hi_lim, 0)), np.nan)
             else:
                 target = np.full(self.n, float(c.target))
-            keep = np.isfinite(target)
+            keep = np.isfinite(target) & joints
             block = _JointBlock(cname, level, "positioning", k_all[keep], target[keep], target[keep],
                                 c.specification or d.positioning_pole, c.weight, np.eye(self.n)[keep])
         elif c.behaviour in ("position_limit", "velocity_limit"):
@@ -499,7 +508,7 @@ class TaskController:
                     return np.full(self.n, inf)
                 return lim.copy() if value == "limit" else np.full(self.n, float(value))
             lower, upper = side(c.lower, lo_lim, -np.inf), side(c.upper, hi_lim, np.inf)
-            keep = np.isfinite(lower) | np.isfinite(upper)
+            keep = (np.isfinite(lower) | np.isfinite(upper)) & joints
             pole = (c.specification or d.limit_pole) if c.behaviour == "position_limit" else 0.0
             block = _JointBlock(cname, level, c.behaviour, k_all[keep], lower[keep], upper[keep], pole,
                                 c.weight, np.eye(self.n)[keep])
@@ -614,7 +623,7 @@ class TaskController:
                     continue
                 if isinstance(expr, lang.JointExpression) and expr.joint == "*":
                     targets = [(f"{c.expression}[{j}]", f"{cname}[{j}]", k)
-                               for k, j in enumerate(self.kin.controlled_joints)]
+                               for k, j in enumerate(self.kin.controlled_joints) if k >= len(self.kin.base_dofs)]
                 elif isinstance(expr, lang.JointExpression):
                     targets = [(c.expression, cname, self._ctrl_index.get(expr.joint))]
                 else:

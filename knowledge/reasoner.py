@@ -25,7 +25,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable, Optional
 
-from ontology.kb import KnowledgeBase, KnowledgeBaseError, UnknownNameError
+from rdflib import RDF
+
+from ontology.kb import RH, KnowledgeBase, KnowledgeBaseError, UnknownNameError
 
 __all__ = ["Reasoner", "Feasibility", "ActionVerdict", "PrologUnavailableError",
            "InfeasibleTaskError", "RULES_FILE", "render_chain", "merge_platform"]
@@ -285,27 +287,40 @@ class Reasoner:
         return self.kb.name(rows[0][0])
 
     # ----------------------------------------------------------------- questions
-    def feasibility(self, task: str, *, robot: str, obj: Optional[str] = None) -> Feasibility:
-        """Can ``robot`` do ``task`` on ``obj`` (default: the task's default object)?"""
+    def feasibility(self, task: str, *, robot: str, obj: Optional[str] = None,
+                    placement: str = "near") -> Feasibility:
+        """Can ``robot`` do ``task`` on ``obj`` (default: the task's default object) placed
+        ``near`` (in its reach) or ``far`` (it must go there first)?"""
         task, obj = self._task_object(task, obj)
         self._check(robot, self._robots, "robot")
-        data = self._json(f"robohow:feasibility_json({_atom(task)}, {_atom(obj)}, {_atom(robot)}, J)")
+        placement = self._placement(placement)
+        data = self._json(f"robohow:feasibility_json({_atom(task)}, {_atom(obj)}, {_atom(robot)}, "
+                          f"{_atom(placement)}, J)")
         return Feasibility.from_json(data)
 
-    def matrix(self, task: str, *, obj: Optional[str] = None) -> list[Feasibility]:
+    def matrix(self, task: str, *, obj: Optional[str] = None, placement: str = "near") -> list[Feasibility]:
         """:meth:`feasibility` for every robot of the knowledge base, by name."""
         task, obj = self._task_object(task, obj)
-        data = self._json(f"robohow:matrix_json({_atom(task)}, {_atom(obj)}, J)")
+        placement = self._placement(placement)
+        data = self._json(f"robohow:matrix_json({_atom(task)}, {_atom(obj)}, {_atom(placement)}, J)")
         return [Feasibility.from_json(d) for d in data]
 
-    def actions(self, task: str, *, obj: Optional[str] = None) -> dict:
+    def actions(self, task: str, *, obj: Optional[str] = None, placement: str = "near") -> dict:
         """The ordered primitive actions of ``task`` for ``obj``: for each, its name, the
         KB action, the capabilities and roles it requires and the object features bound."""
         task, obj = self._task_object(task, obj)
-        return self._json(f"robohow:actions_json({_atom(task)}, {_atom(obj)}, J)")
+        placement = self._placement(placement)
+        return self._json(f"robohow:actions_json({_atom(task)}, {_atom(obj)}, {_atom(placement)}, J)")
+
+    def placements(self) -> list[str]:
+        """The placements the knowledge base knows (near, far)."""
+        return sorted(self.kb.name(s) for s in self.kb.graph.subjects(RDF.type, RH.Placement))
+
+    def _placement(self, placement: str) -> str:
+        return self._check(placement, set(self.placements()), "placement")
 
     def spec(self, task: str, *, robot: str, obj: Optional[str] = None, check: bool = True,
-             action: Optional[str] = None) -> dict:
+             action: Optional[str] = None, placement: str = "near") -> dict:
         """The program of ``task`` bound to ``obj`` for ``robot``; with ``action`` (one of
         :meth:`actions`' names), the program of that action alone (one state).
 
@@ -315,16 +330,18 @@ class Reasoner:
         every task (:meth:`with_platform`).
         """
         if check:
-            verdict = self.feasibility(task, robot=robot, obj=obj)
+            verdict = self.feasibility(task, robot=robot, obj=obj, placement=placement)
             if not verdict.feasible:
                 raise InfeasibleTaskError(verdict)
         else:
             self._check(robot, self._robots, "robot")
         task, obj = self._task_object(task, obj)
+        placement = self._placement(placement)
         if action is not None:
-            names = [a["name"] for a in self.actions(task, obj=obj or None)["actions"]]
+            names = [a["name"] for a in self.actions(task, obj=obj or None, placement=placement)["actions"]]
             self._check(action, set(names), f"action of {task}")
-        program = self._json(f"robohow:spec_json({_atom(task)}, {_atom(obj)}, {_atom(action or '')}, J)")
+        program = self._json(f"robohow:spec_json({_atom(task)}, {_atom(obj)}, {_atom(action or '')}, "
+                             f"{_atom(placement)}, J)")
         return self.with_platform(program, robot=robot)
 
     def platform_fragment(self, robot: str) -> dict:
@@ -367,7 +384,7 @@ def merge_platform(program: dict, fragment: dict) -> dict:
         raise KnowledgeBaseError(f"the program already uses {', '.join(clashes)} for something else than "
                                  f"{fragment.get('robot', 'the platform')}'s safety constraints")
     levels = fragment.get("levels", {})
-    monitors = list(fragment.get("monitors", {}))
+    monitors = list(fragment.get("task_monitors", []))  # a composite's members are not raised
     for task in out.get("tasks", {}).values():
         for level, names in levels.items():
             if names:

@@ -32,10 +32,14 @@
             action_verdict/5,          % +Task, +Object, +Robot, -Name, -Missing
             feasible/4,                % +Task, +Object, +Robot, -Verdict
             feasibility_json/4,        % +Task, +Object, +Robot, -JSONString
+            feasibility_json/5,        % +Task, +Object, +Robot, +Placement, -JSONString
             matrix_json/3,             % +Task, +Object, -JSONString (every robot)
+            matrix_json/4,             % +Task, +Object, +Placement, -JSONString
             actions_json/3,            % +Task, +Object, -JSONString
+            actions_json/4,            % +Task, +Object, +Placement, -JSONString
             spec_json/3,               % +Task, +Object, -JSONString
             spec_json/4,               % +Task, +Object, +Action ('' for all), -JSONString
+            spec_json/5,               % +Task, +Object, +Action, +Placement, -JSONString
             platform_spec_json/2,      % +Robot, -JSONString
             program_feasibility_json/3 % +Robot, +LanguageNames, -JSONString
           ]).
@@ -166,8 +170,24 @@ primitive_action(Activity, Name, Action) :-
 
 %   the list, once per knowledge base (a table keeps answers, but not their order)
 :- table primitive_actions/2.
+primitive_actions(placed(T, P), Actions) :- !,
+    (   triple(P, rh:precededBy, Pre) -> primitive_actions(Pre, First) ; First = [] ),
+    primitive_actions(T, Main),
+    append(First, Main, Actions).
 primitive_actions(Activity, Actions) :-
     findall(Name-Action, primitive_action_(Activity, Name, Action), Actions).
+
+%!  activity_task(+Activity, -Task) is det.
+%   The rules see a task under a placement as placed(Task, Placement): when the scene puts
+%   the object out of the robot's reach (rh:far), the placement's activity comes first (its
+%   rh:precededBy: go to the object).  Everything but the actions is the task's own.
+activity_task(placed(T, _), T) :- !.
+activity_task(T, T).
+
+%!  activity(+TaskIRI, +PlacementName, -Activity) is det.
+activity(T, '', T) :- !.
+activity(T, near, T) :- !.
+activity(T, PN, placed(T, P)) :- iri(PN, P).
 
 primitive_action_(Activity, Name, Action) :-
     ordered_action(Activity, A0),
@@ -203,8 +223,9 @@ role_path(X, Role, [X|Path]) :- uses(X, Y), triple(Y, rh:requiresRole, Role), ro
 %   what Robot lacks for it and what Object does not provide.  A chain is a list:
 %   uses(Path) (the used things, from the action down), then needs(C) and the steps of
 %   lacking/3, or no_feature(Object, Role), or beyond_limit(Joint, Limit, Target).
-action_verdict(T, O, R, Name, Missing) :-
-    primitive_action(T, Name, A),
+action_verdict(Act, O, R, Name, Missing) :-
+    primitive_action(Act, Name, A),
+    activity_task(Act, T),
     bound_objects(T, O, Objects),
     roles_played(Objects, Played),
     findall(Role, ( feature_role_of(A, Role), \+ ord_memberchk(Role, Played) ), Unbound),
@@ -352,15 +373,18 @@ args_iris(TaskN, ObjN, T, O) :-
     iri(TaskN, T),
     (   ObjN == '' -> triple(T, rh:defaultObject, O) ; iri(ObjN, O) ).
 
-feasibility_json(TaskN, ObjN, RobotN, JSON) :-
-    args_iris(TaskN, ObjN, T, O), iri(RobotN, R),
-    verdict_json(T, O, R, J),
+feasibility_json(TaskN, ObjN, RobotN, JSON) :- feasibility_json(TaskN, ObjN, RobotN, '', JSON).
+
+feasibility_json(TaskN, ObjN, RobotN, PlacementN, JSON) :-
+    args_iris(TaskN, ObjN, T, O), iri(RobotN, R), activity(T, PlacementN, Act),
+    verdict_json(Act, O, R, J),
     to_json(J, JSON).
 
-verdict_json(T, O, R, json([task=TN, object=ON, robot=RN, feasible = @(F),
+verdict_json(Act, O, R, json([task=TN, object=ON, robot=RN, feasible = @(F),
                             platform=PJ, actions=AJ])) :-
+    activity_task(Act, T),
     name_of(T, TN), name_of(O, ON), name_of(R, RN),
-    feasible(T, O, R, verdict(F, Platform, Actions)),
+    feasible(Act, O, R, verdict(F, Platform, Actions)),
     maplist(chain_json, Platform, PJ),
     maplist(action_json, Actions, AJ).
 
@@ -421,17 +445,21 @@ kind_of(rh:'MonitoredVariable', variable).
 kind_of(rh:'ExternalVariable', external_variable).
 kind_of(rh:'Activity', activity).
 
-matrix_json(TaskN, ObjN, JSON) :-
-    args_iris(TaskN, ObjN, T, O),
+matrix_json(TaskN, ObjN, JSON) :- matrix_json(TaskN, ObjN, '', JSON).
+
+matrix_json(TaskN, ObjN, PlacementN, JSON) :-
+    args_iris(TaskN, ObjN, T, O), activity(T, PlacementN, Act),
     findall(R, ( named(robot, RN), iri(RN, R) ), Rs0), sort(Rs0, Rs),
-    maplist(verdict_json(T, O), Rs, Vs),
+    maplist(verdict_json(Act, O), Rs, Vs),
     to_json(Vs, JSON).
 
-actions_json(TaskN, ObjN, JSON) :-
-    args_iris(TaskN, ObjN, T, O),
+actions_json(TaskN, ObjN, JSON) :- actions_json(TaskN, ObjN, '', JSON).
+
+actions_json(TaskN, ObjN, PlacementN, JSON) :-
+    args_iris(TaskN, ObjN, T, O), activity(T, PlacementN, Act),
     name_of(T, TN), name_of(O, ON),
     findall(json([name=N, action=AN, requires=Caps, roles=Roles, bound=Bound]),
-            ( primitive_action(T, N, A), name_of(A, AN),
+            ( primitive_action(Act, N, A), name_of(A, AN),
               findall(CN, ( requires(A, C), name_of(C, CN) ), Caps0), sort(Caps0, Caps),
               findall(RoN, ( triple(A, rh:requiresRole, Ro), name_of(Ro, RoN) ), Ro0), sort(Ro0, Roles),
               action_bindings(T, O, A, Bound) ),
@@ -532,6 +560,25 @@ constraint_entry(C, Name-json([expression=EN, behaviour=BN|Rest]), E) :-
     ;   Rest = Opt
     ).
 
+%!  monitor_entries(+Scene, +Monitor, -Entries, -Expressions) is det.
+%   The monitor's program entry, then those of the monitors a composite lists (all of /
+%   any of), recursively: a composite's members are program monitors that the task does
+%   not list, so that only the composite's event is raised.
+monitor_entries(Scene, M, [Name-json([type=Kind, monitors=MemberNames, event=Ev])|MemberEntries], Exprs) :-
+    composite_members(M, Kind, Members), !,
+    program_name(M, Name), lit(M, rh:event, Ev),
+    maplist(program_name, Members, MemberNames),
+    maplist(monitor_entries(Scene), Members, Lists, ExprLists),
+    append(Lists, MemberEntries), append(ExprLists, Exprs).
+monitor_entries(Scene, M, [Entry], Exprs) :-
+    monitor_entry(Scene, M, Entry, Exprs).
+
+composite_members(M, Kind, Members) :-
+    (   findall(X, triple(M, rh:allOf, X), Xs), Xs \== [] -> Kind = all
+    ;   findall(X, triple(M, rh:anyOf, X), Xs), Xs \== [], Kind = any
+    ),
+    sorted_by_order(Xs, Members).
+
 monitor_entry(Scene, M, Name-json([event=Ev, comparison=Cmp|Rest]), Exprs) :-
     program_name(M, Name),
     lit(M, rh:event, Ev),
@@ -557,24 +604,28 @@ outcome_local(finish, _, success).
 %   Only is '' for the whole task, or the name of one of its primitive actions: the
 %   program of that action alone (one state, which ends in success when the action's
 %   template says proceed).
-spec_program(T, O, Only, json([robohow=1, name=Name, description=Desc,
+spec_program(Act, O, Only, json([robohow=1, name=Name, description=Desc,
                          primitives=json(Prims), expressions=json(Exprs),
                          constraints=json(Cons), monitors=json(Mons),
                          tasks=json(Tasks), states=json(States),
                          initial='S.1', success=[success], failure=[failure]])) :-
+    activity_task(Act, T),
     program_name(T, TN),
     ( lit(T, rh:description, Desc) -> true ; Desc = "" ),
     rdf(O, rh:sceneName, Scene0^^_), atom_string(Scene, Scene0),
     bound_objects(T, O, Objects),
     (   Only == ''
-    ->  findall(N-A, primitive_action(T, N, A), Steps), Name = TN,
-        ( triple(T, rh:repeatUntil, Repeat) -> true ; Repeat = none )
-    ;   primitive_action(T, Only, A1), Steps = [Only-A1], Repeat = none,
+    ->  findall(N-A, primitive_action(Act, N, A), Steps), Name = TN,
+        ( triple(T, rh:repeatUntil, Repeat) -> true ; Repeat = none ),
+        % a repeated task loops over its own actions, not over what the placement put first
+        primitive_actions(Act, All), primitive_actions(T, Own), length(All, LA), length(Own, LO),
+        First is LA - LO + 1
+    ;   primitive_action(Act, Only, A1), Steps = [Only-A1], Repeat = none, First = 1,
         atomic_list_concat([TN, '_', Only], Name)
     ),
     length(Steps, NSteps),
     findall(step(I, N, A), nth1(I, Steps, N-A), Indexed),
-    foldl(step_entries(Scene, NSteps, Repeat), Indexed,
+    foldl(step_entries(Scene, NSteps, Repeat-First), Indexed,
           acc([], [], [], [], []), acc(ExprNodes, ConsL, MonsL, TasksL, StatesL)),
     list_to_set(ExprNodes, ExprSet),
     foldl(add_expression(Objects), ExprSet, []-[], ExprPairs-PrimPairs),
@@ -599,17 +650,18 @@ dedup_pairs([K-V|Ps], Seen, Out) :-
     ),
     dedup_pairs(Ps, [K-V|Seen], Rest).
 
-step_entries(Scene, NSteps, Repeat, step(I, TaskName, A),
+step_entries(Scene, NSteps, Repeat-First, step(I, TaskName, A),
              acc(E0, C0, M0, T0, S0), acc(E, C, M, [TaskName=TaskJ|T0], [StateName=StateJ|S0])) :-
     triple(A, rh:hasTemplate, Tpl),
     findall(X, triple(Tpl, rh:hasConstraint, X), Cs0), sorted_by_order(Cs0, Cs),
     findall(X, triple(Tpl, rh:hasMonitor, X), Ms0), sorted_by_order(Ms0, Ms1),
-    ( Repeat \== none, I =:= 1 -> append(Ms1, [Repeat], Ms) ; Ms = Ms1 ),
+    ( Repeat \== none, I =:= First -> append(Ms1, [Repeat], Ms) ; Ms = Ms1 ),
     maplist(constraint_entry, Cs, CEs, CExprs),
-    maplist(monitor_entry(Scene), Ms, MEs, MExprLists),
+    maplist(monitor_entries(Scene), Ms, MELists, MExprLists),
     findall(X, triple(Tpl, rh:tracesExpression, X), Traced),
     append([CExprs, Traced|MExprLists], StepExprs),
     append(E0, StepExprs, E),
+    append(MELists, MEs),
     append(C0, CEs, C), append(M0, MEs, M),
     % the levels of the task, safety > primary > auxiliary (empty ones left out but primary)
     findall(Lv=Names,
@@ -617,12 +669,12 @@ step_entries(Scene, NSteps, Repeat, step(I, TaskName, A),
               findall(CN, ( member(X, Cs), triple(X, rh:level, LI), lang_name(LI, Lv), program_name(X, CN) ), Names),
               ( Names \== [] -> true ; Lv == primary ) ),
             Levels),
-    pairs_keys(MEs, MonNames),
+    maplist(program_name, Ms, MonNames),  % the task raises its own monitors' events only
     append(Levels, [monitors=MonNames], TaskFields), TaskJ = json(TaskFields),
     % the state: next state on proceed, failure on fail, success on finish
     format(atom(StateName), 'S.~d', [I]),
     (   I < NSteps -> I1 is I + 1, format(atom(Next), 'S.~d', [I1])
-    ;   Repeat \== none -> Next = 'S.1'
+    ;   Repeat \== none -> format(atom(Next), 'S.~d', [First])
     ;   Next = success ),
     findall(Ev=To,
             ( member(X, Ms), lit(X, rh:event, Ev), triple(X, rh:outcome, Out),
@@ -633,13 +685,15 @@ step_entries(Scene, NSteps, Repeat, step(I, TaskName, A),
 
 spec_json(TaskN, ObjN, JSON) :- spec_json(TaskN, ObjN, '', JSON).
 
-spec_json(TaskN, ObjN, Only, JSON) :-
-    args_iris(TaskN, ObjN, T, O),
-    (   Only \== '', \+ primitive_action(T, Only, _)
+spec_json(TaskN, ObjN, Only, JSON) :- spec_json(TaskN, ObjN, Only, '', JSON).
+
+spec_json(TaskN, ObjN, Only, PlacementN, JSON) :-
+    args_iris(TaskN, ObjN, T, O), activity(T, PlacementN, Act),
+    (   Only \== '', \+ primitive_action(Act, Only, _)
     ->  throw(error(robohow_unknown_action(TaskN, Only), _))
     ;   true
     ),
-    (   spec_program(T, O, Only, P) -> true
+    (   spec_program(Act, O, Only, P) -> true
     ;   throw(error(robohow_cannot_bind(TaskN, ObjN),
                     context(spec_json/3, 'a template role has no feature of the object, or a template is incomplete')))
     ),
@@ -702,7 +756,7 @@ platform_spec_json(RobotN, JSON) :-
     findall(M, ( member(Tpl, Tpls), triple(Tpl, rh:hasMonitor, M) ), Ms0), sorted_by_order(Ms0, Ms1),
     list_to_set(Ms1, Ms),
     maplist(constraint_entry, Cs, CEs, CExprs),
-    maplist(monitor_entry(''), Ms, MEs, MExprLists),
+    maplist(monitor_entries(''), Ms, MELists, MExprLists), append(MELists, MEs),
     append([CExprs|MExprLists], Es0), list_to_set(Es0, Es),
     foldl(add_expression([]), Es, []-[], ExprPairs-PrimPairs),
     unique_entries(PrimPairs, Prims), unique_entries(ExprPairs, Exprs),
@@ -712,6 +766,8 @@ platform_spec_json(RobotN, JSON) :-
               findall(CN, ( member(X, Cs), triple(X, rh:level, LI), lang_name(LI, Lv), program_name(X, CN) ), Names) ),
             Levels),
     findall(Ev, ( member(M, Ms), lit(M, rh:event, Ev) ), Events),
+    maplist(program_name, Ms, TaskMonitors),
     findall(TN, ( member(Tpl, Tpls), name_of(Tpl, TN) ), TplNames),
     to_json(json([robot=RobotN, templates=TplNames, primitives=json(Prims), expressions=json(Exprs),
-                  constraints=json(Cons), monitors=json(Mons), levels=json(Levels), failure_events=Events]), JSON).
+                  constraints=json(Cons), monitors=json(Mons), task_monitors=TaskMonitors, levels=json(Levels),
+                  failure_events=Events]), JSON).

@@ -157,6 +157,9 @@ def build_parser() -> argparse.ArgumentParser:
     task_opt = argparse.ArgumentParser(add_help=False)
     task_opt.add_argument("task", help="task: open_drawer, operate_printer, roll_dough (robohow kb tasks)")
     task_opt.add_argument("--object", help="object acted on (default: the task's own; robohow kb objects)")
+    task_opt.add_argument("--placement", choices=("near", "far"), default="near",
+                          help="near: the object in the robot's reach (default); far: 1.5-3 m away, the robot "
+                          "goes there first (with the knowledge base's navigate action)")
 
     r = sub.add_parser("run", parents=[kb_opt, task_opt], help="check feasibility, then run a task in simulation",
                        description="Run TASK (open_drawer, or drawer for short) in simulation: the knowledge "
@@ -168,8 +171,6 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run even when the knowledge base says the robot cannot (the simulation may "
                    "measure what the real robot does not)")
     r.add_argument("--seed", type=_seed, default=0, help="scene randomisation seed, ≥ 0 (default 0)")
-    r.add_argument("--placement", choices=("near", "far"), default="near",
-                   help="near: the object in the robot's reach (default); far: 1.5-3 m away, the robot goes there first")
     r.add_argument("--max-time", type=_seconds, default=None, metavar="S",
                    help="simulated-time budget [s] (default: the sum of the state timeouts + 1; at most 1800)")
     r.add_argument("--out", help="output directory (default runs/<task>-<object>-<robot>-seed<N>-<time>); "

@@ -297,7 +297,7 @@ def cmd_actions(args) -> int:
     reasoner = open_reasoner(args)
     _names(reasoner, args, robot=False)
     try:
-        data = reasoner.actions(args.task, obj=args.object)
+        data = reasoner.actions(args.task, obj=args.object, placement=args.placement)
     except KnowledgeBaseError as exc:
         raise CommandError(str(exc)) from None
     if args.json:
@@ -340,7 +340,7 @@ def cmd_feasible(args) -> int:
     reasoner = open_reasoner(args)
     _names(reasoner, args, allow_all=True)
     if args.robot == "all":
-        rows = reasoner.matrix(args.task, obj=args.object)
+        rows = reasoner.matrix(args.task, obj=args.object, placement=args.placement)
         if args.json:
             _dump([f.to_json() for f in rows])
         else:
@@ -353,7 +353,7 @@ def cmd_feasible(args) -> int:
                 print(f"  {f.robot:<{width}}  {status}")
         # the matrix is an answer about the task: 0 if some robot can do it
         return EXIT_OK if any(f.feasible for f in rows) else EXIT_FAILED
-    f = reasoner.feasibility(args.task, robot=args.robot, obj=args.object)
+    f = reasoner.feasibility(args.task, robot=args.robot, obj=args.object, placement=args.placement)
     if args.json:
         _dump(f.to_json())
     else:
@@ -368,7 +368,7 @@ def cmd_spec(args) -> int:
 
     reasoner = open_reasoner(args)
     _names(reasoner, args)
-    f = reasoner.feasibility(args.task, robot=args.robot, obj=args.object)
+    f = reasoner.feasibility(args.task, robot=args.robot, obj=args.object, placement=args.placement)
     if args.action is not None:  # only that action has to be feasible
         known = [a.name for a in f.actions]
         if args.action not in known:
@@ -379,7 +379,8 @@ def cmd_spec(args) -> int:
         print_request_for_help(reasoner, f)
         return EXIT_FAILED
     try:
-        data = reasoner.spec(args.task, robot=args.robot, obj=args.object, check=False, action=args.action)
+        data = reasoner.spec(args.task, robot=args.robot, obj=args.object, check=False, action=args.action,
+                             placement=args.placement)
     except UnknownNameError as exc:
         raise CommandError(str(exc)) from None
     try:  # the emitted program must be a valid one: a failure here is a KB or rules bug
@@ -401,7 +402,7 @@ def cmd_spec(args) -> int:
 # ------------------------------------------------------------------------------------------
 # run: feasibility first, a request for help when it is not
 # ------------------------------------------------------------------------------------------
-def print_request_for_help(reasoner, f, *, file=None, override: bool = False) -> None:
+def print_request_for_help(reasoner, f, *, file=None, override: bool = False, placement: str = "near") -> None:
     """What the robot cannot do, what would make it possible, and who could do it."""
     file = file or sys.stderr
     what = f"{f.task} on {f.object}" if f.object else f"the program {f.task!r}"
@@ -413,7 +414,7 @@ def print_request_for_help(reasoner, f, *, file=None, override: bool = False) ->
     for line in f.remedies():
         print(f"  - {line}", file=file)
     if f.object:
-        able = [g.robot for g in reasoner.matrix(f.task, obj=f.object) if g.feasible]
+        able = [g.robot for g in reasoner.matrix(f.task, obj=f.object, placement=placement) if g.feasible]
         if able:
             simulated = simulated_robots(reasoner.kb)
             names = ", ".join(r + ("" if r in simulated else " (not simulated)") for r in able)

@@ -107,13 +107,13 @@ def resolve_run(args, reasoner) -> RunPlan | int:
         f = reasoner.program_feasibility(program, robot=args.robot)
         program_source = str(args.program)
     else:
-        f = reasoner.feasibility(task, robot=args.robot, obj=obj)
+        f = reasoner.feasibility(task, robot=args.robot, obj=obj, placement=args.placement)
         program = None
     object_side = [c for a in f.actions for c in a.missing if c[-1]["step"] in ("no_feature", "beyond_limit")]
     if not f.feasible and object_side:
         # the override is for what the robot lacks; no program binds a feature the object
         # lacks, and none opens a drawer further than it goes
-        print_request_for_help(reasoner, f)
+        print_request_for_help(reasoner, f, placement=args.placement)
         return EXIT_FAILED
     if not f.feasible:
         if args.no_feasibility_check:
@@ -121,7 +121,7 @@ def resolve_run(args, reasoner) -> RunPlan | int:
             for line in f.explanations():
                 print(f"  - {line}", file=sys.stderr)
         else:
-            print_request_for_help(reasoner, f, override=True)
+            print_request_for_help(reasoner, f, override=True, placement=args.placement)
             return EXIT_FAILED
     elif not args.quiet:
         what = f"{task} on {obj}" if not args.program else f"the program {program.name!r}"
@@ -137,7 +137,7 @@ def resolve_run(args, reasoner) -> RunPlan | int:
         raise CommandError(f"cannot simulate {obj}: {exc}") from None
     try:
         if program is None:  # the emitted program has the platform's safety constraints
-            data = reasoner.spec(task, robot=args.robot, obj=obj, check=False)
+            data = reasoner.spec(task, robot=args.robot, obj=obj, check=False, placement=args.placement)
         else:  # a hand-written program runs with them too
             data = reasoner.with_platform(program.model_dump(mode="json", exclude_unset=True), robot=args.robot)
         program = program_from_data(data)

@@ -88,9 +88,12 @@ def test_run_succeeds_with_the_emitted_program(run):
     assert s["world"]["value"] == s["scene_values"]["chest/drawer_joint"] >= 0.18
     assert (s["task"], s["object"], s["robot"], s["seed"]) == ("open_drawer", "chest_of_drawers", run.robot, run.seed)
     assert s["program"] == "knowledge base" and s["feasibility"]["feasible"] is True
-    # the program that ran is the knowledge base's, which tests/test_knowledge.py holds
-    # equal to the frozen copy the controller tests use
-    assert json.loads((run.out / "program.json").read_text()) == json.loads(DRAWER.read_text())
+    # the program that ran is the knowledge base's, which tests/test_knowledge.py holds equal
+    # to the frozen copy the controller tests use, with the platform's safety constraints
+    from knowledge.reasoner import Reasoner, merge_platform
+
+    expected = merge_platform(json.loads(DRAWER.read_text()), Reasoner.load().platform_fragment(run.robot))
+    assert json.loads((run.out / "program.json").read_text()) == expected
     assert 0 < s["sim_time_s"] < 40.0 and s["wall_time_s"] > 0
 
 

@@ -293,7 +293,17 @@ def test_cli_actions_spec_and_kb_listings(capsys, tmp_path):
     assert main(["actions", "operate_printer", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["actions"][1]["name"] == "navigate"
     assert main(["spec", "open_drawer", "--robot", "pr2", "--out", str(tmp_path / "p.json")]) == 0
-    assert json.loads((tmp_path / "p.json").read_text()) == json.loads(GOLDEN.read_text())
+    pr2 = json.loads((tmp_path / "p.json").read_text())
+    # the pr2's program is the panda's plus exactly its platform's safety constraints (its
+    # wheeled base: speed limits, staying put unless the task moves it)
+    from knowledge.reasoner import Reasoner, merge_platform
+
+    reasoner = Reasoner.load()
+    fragment = reasoner.platform_fragment("pr2")
+    assert set(fragment["templates"]) == {"tpl_base_speed", "tpl_base_stays"}
+    assert pr2 == merge_platform(json.loads(GOLDEN.read_text()), fragment) != json.loads(GOLDEN.read_text())
+    assert all(set(t["safety"]) >= {"base_speed_limit", "base_turn_limit"} for t in pr2["tasks"].values())
+    assert reasoner.platform_fragment("panda")["constraints"] == {}
     capsys.readouterr()
     assert main(["spec", "roll_dough", "--robot", "pr2"]) == 1
     captured = capsys.readouterr()
