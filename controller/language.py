@@ -16,14 +16,13 @@ Every error carries the path of the offending field, e.g.
 """
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from controller.documents import DocumentError, read_document
 from controller.geometry import EXPRESSIONS
 
 LANGUAGE_VERSION = 1
@@ -549,23 +548,16 @@ def program_from_data(data: Any) -> Program:
 
 
 def load_program(path: str | Path) -> Program:
-    """Read a JSON (or YAML: .yaml / .yml) program file and validate it."""
-    path = Path(path)
+    """Read a JSON (or YAML: .yaml / .yml) program file and validate it.
+
+    The file is read by :func:`controller.documents.read_document`: at most 4 MiB, 64
+    levels of nesting, bounded YAML aliases, no duplicate keys; each limit passed is a
+    :class:`ProgramError` naming the file.
+    """
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ProgramError([("", f"cannot read {path}: {exc.strerror or exc}")]) from None
-    except UnicodeDecodeError as exc:
-        raise ProgramError([("", f"{path} is not UTF-8 text (byte {exc.start}): a program is JSON or YAML")]) from None
-    try:
-        if path.suffix.lower() in (".yaml", ".yml"):
-            data = yaml.safe_load(text)
-        else:
-            data = json.loads(text)
-    except (json.JSONDecodeError, yaml.YAMLError) as exc:
-        kind = "YAML" if path.suffix.lower() in (".yaml", ".yml") else "JSON"
-        detail = " ".join(str(exc).split())  # one line
-        raise ProgramError([("", f"{path} is not valid {kind}: {detail}")]) from None
+        data = read_document(path)
+    except DocumentError as exc:
+        raise ProgramError([("", str(exc))]) from None
     return program_from_data(data)
 
 

@@ -65,6 +65,8 @@ from typing import Any, Callable, Iterable, Optional, Sequence
 from rdflib import OWL, RDF, RDFS, XSD, Graph, Literal, URIRef
 from rdflib.term import Node
 
+from controller.documents import DocumentError, brief, read_text
+
 from .kb import (
     NUMERIC_DATATYPES,
     RH,
@@ -188,22 +190,14 @@ _YAML_STRINGS = {"object": True, "class": False, "label": False, "description": 
 
 
 def _yaml_mapping(text: str) -> dict:
-    """Parse YAML text into a mapping; syntax errors name the line and column."""
-    import yaml
+    """Parse YAML text into a mapping (within the limits of :mod:`controller.documents`:
+    nesting, aliases, duplicate keys); syntax errors name the line and column."""
+    from controller.documents import parse_yaml
 
     try:
-        data = yaml.safe_load(text)
-    except yaml.MarkedYAMLError as e:
-        mark = e.problem_mark or e.context_mark
-        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
-        what = e.problem or e.context or "syntax error"
-        if e.context and e.problem:  # "while parsing a flow mapping", where it started
-            started = (f" started on line {e.context_mark.line + 1}"
-                       if e.context_mark and e.context_mark is not mark else "")
-            what += f" ({e.context}{started})"
-        raise ExtensionError([f"not valid YAML: {where}{what}"]) from None
-    except yaml.YAMLError as e:
-        raise ExtensionError([f"not valid YAML: {e}"]) from None
+        data = parse_yaml(text)
+    except DocumentError as e:
+        raise ExtensionError([e.problem]) from None
     if not isinstance(data, dict):
         raise ExtensionError(["not an object description: the YAML must be a mapping with the "
                               f"keys {', '.join([*_YAML_STRINGS, *_YAML_SECTIONS])}"])
@@ -213,14 +207,14 @@ def _yaml_mapping(text: str) -> dict:
 def _yaml_number(key: str, value: Any, zero_ok: bool, errors: list[str]) -> Optional[Decimal]:
     """``value`` as an exact decimal (the YAML's digits), or None after reporting why not."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        errors.append(f"{key}: must be a number, not {value!r}")
+        errors.append(f"{key}: must be a number, not {brief(value)}")
         return None
     if not math.isfinite(value):
-        errors.append(f"{key}: must be a finite number, not {value!r}")
+        errors.append(f"{key}: must be a finite number, not {brief(value)}")
         return None
     number = Decimal(repr(value)) if isinstance(value, float) else Decimal(value)
     if number < 0 or (number == 0 and not zero_ok):
-        errors.append(f"{key}: must be {'non-negative' if zero_ok else 'positive'}, not {value!r}")
+        errors.append(f"{key}: must be {'non-negative' if zero_ok else 'positive'}, not {brief(value)}")
         return None
     return number
 
@@ -232,7 +226,7 @@ def _read_yaml_spec(text: str) -> dict:
     spec: dict[str, Any] = {}
     for key in data:
         if key not in _YAML_STRINGS and key not in _YAML_SECTIONS:
-            errors.append(_unknown_key(str(key), [*_YAML_STRINGS, *_YAML_SECTIONS]))
+            errors.append(_unknown_key(_key_text(key), [*_YAML_STRINGS, *_YAML_SECTIONS]))
     for key, required in _YAML_STRINGS.items():
         if key not in data:
             if required:
@@ -240,7 +234,7 @@ def _read_yaml_spec(text: str) -> dict:
             continue
         value = data[key]
         if not isinstance(value, str) or not value.strip():
-            errors.append(f"{key}: must be a non-empty string, not {value!r}")
+            errors.append(f"{key}: must be a non-empty string, not {brief(value)}")
             continue
         spec[key] = value.strip()
     for section, keys in _YAML_SECTIONS.items():
@@ -249,12 +243,12 @@ def _read_yaml_spec(text: str) -> dict:
             continue
         block = data[section]
         if not isinstance(block, dict):
-            errors.append(f"{section}: must be a mapping of {', '.join(keys)}, not {block!r}")
+            errors.append(f"{section}: must be a mapping of {', '.join(keys)}, not {brief(block)}")
             continue
         spec[section] = {}
         for key in block:
             if key not in keys:
-                errors.append(_unknown_key(f"{section}.{key}", keys, prefix=f"{section}."))
+                errors.append(_unknown_key(f"{section}.{_key_text(key)}", keys, prefix=f"{section}."))
         for key, zero_ok in keys.items():
             if key not in block:
                 errors.append(f"{section}.{key}: missing")
@@ -265,19 +259,24 @@ def _read_yaml_spec(text: str) -> dict:
 
     name = spec.get("object")
     if name is not None and not _OBJECT_NAME.match(name):
-        errors.append(f"object: {name!r} is not a lower-case name (a-z, 0-9, _; starting with a letter)")
+        errors.append(f"object: {brief(name)} is not a lower-case name (a-z, 0-9, _; starting with a letter)")
     cls = spec.setdefault("class", "ChestOfDrawers")
     cls = spec["class"] = cls[3:] if cls.startswith("rh:") else cls
     if not _CLASS_NAME.match(cls):
-        errors.append(f"class: {cls!r} is not an rh: class name (CamelCase, like ChestOfDrawers)")
+        errors.append(f"class: {brief(cls)} is not an rh: class name (CamelCase, like ChestOfDrawers)")
     scene = spec.get("scene_name", name)
     if scene is not None and not _IDENTIFIER.match(scene):
-        errors.append(f"scene_name: {scene!r} is not an identifier (letters, digits, _)")
+        errors.append(f"scene_name: {brief(scene)} is not an identifier (letters, digits, _)")
     if errors:
         raise ExtensionError(errors)
     spec.setdefault("scene_name", name)
     spec.setdefault("label", name.replace("_", " "))
     return spec
+
+
+def _key_text(key: Any) -> str:
+    """A YAML key as written (a short string), else its shortened repr."""
+    return key if isinstance(key, str) and len(key) <= 60 else brief(key)
 
 
 def _unknown_key(key: str, known: Iterable[str], *, prefix: str = "") -> str:
@@ -834,11 +833,9 @@ def _to_turtle(path: Path) -> tuple[str, Graph]:
         raise ExtensionError([f"unsupported file type {path.suffix!r}: use .ttl (Turtle), "
                               ".owl/.rdf (RDF/XML) or .yaml/.yml (the short form)"], source=str(path))
     try:
-        text = path.read_bytes().decode("utf-8")
-    except OSError as e:
-        raise ExtensionError([f"cannot read: {e.strerror or e}"], source=str(path)) from None
-    except UnicodeDecodeError as e:
-        raise ExtensionError([f"not UTF-8 text: {e.reason} at byte {e.start}"], source=str(path)) from None
+        text = read_text(path)  # at most 4 MiB (controller.documents)
+    except DocumentError as e:
+        raise ExtensionError([e.problem], source=str(path)) from None
     if suffix in _YAML:
         text = yaml_to_turtle(text, source=str(path))
     elif suffix in _RDFXML:
