@@ -14,7 +14,12 @@ A file is accepted only when
    links, a joint tree, well-formed features with unit directions, and every feature role
    that the tasks for their class need (a new ``rh:ChestOfDrawers`` must offer what
    ``rh:open_drawer`` binds), with new names only;
-3. HermiT finds the shipped files + the layer + the new file consistent.
+3. HermiT finds the shipped files + the layer + the new file consistent;
+4. HermiT infers nothing new about the shipped individuals, classes and properties with
+   the file (:mod:`ontology.shipped_facts`): a layer adds knowledge, it does not change
+   what shipped robots can do.  Loading the knowledge base (:func:`load_layered`, every
+   command) applies the same rule to the files already in the layer, so that one placed
+   there by hand is refused (:class:`LayerError`) with the file named.
 
 Only then is the Turtle written to ``<layer_dir>/<object>.ttl`` (atomically).  A rejected
 file raises :class:`ExtensionError` with one plain-English message per problem and leaves
@@ -82,11 +87,13 @@ from .kb import (
 __all__ = [
     "AddResult",
     "ExtensionError",
+    "LayerError",
     "add_object",
     "check_object_graph",
     "default_layer_dir",
     "layer_files",
     "layer_objects",
+    "load_layered",
     "remove_object",
     "yaml_to_turtle",
 ]
@@ -136,6 +143,30 @@ class ExtensionError(KnowledgeBaseError):
         super().__init__(message)
 
 
+class LayerError(KnowledgeBaseError):
+    """A file of the user layer changes what the knowledge base infers about shipped
+    terms (:mod:`ontology.shipped_facts`): one placed there by hand, since ``kb add``
+    refuses such files.  Every command that loads the knowledge base refuses to run on it.
+
+    Attributes
+    ----------
+    files:
+        The layer files responsible (all of them when no single file is).
+    changes:
+        The plain-English lines of :func:`ontology.shipped_facts.describe_changes`.
+    """
+
+    def __init__(self, files: Sequence[Path], changes: Sequence[str], removal: str):
+        self.files = list(files)
+        self.changes = list(changes)
+        which = (f"the user-layer file {self.files[0]}" if len(self.files) == 1 else
+                 "the user-layer files " + ", ".join(map(str, self.files)) + " together")
+        super().__init__(
+            f"{which} would change what the shipped knowledge base infers (a layer may add "
+            "knowledge, not change the facts of shipped individuals and classes):\n"
+            + "\n".join(f"  - {c}" for c in self.changes) + f"\n{removal}")
+
+
 @dataclass(frozen=True)
 class AddResult:
     """What :func:`add_object` stored.
@@ -173,6 +204,74 @@ def layer_files(layer_dir: PathLike) -> list[Path]:
     if not d.is_dir():
         return []
     return sorted(p for p in d.glob("*.ttl") if p.is_file() and not p.name.startswith("."))
+
+
+def load_layered(layer_dir: Optional[PathLike] = None, *, cache_dir: Optional[PathLike] = None,
+                 progress: Optional[Callable[[str], None]] = None) -> KnowledgeBase:
+    """The knowledge base of the shipped files + the layer's files, reasoned, after
+    checking that the layer changes nothing that the shipped files infer (see
+    :mod:`ontology.shipped_facts`; the verdict is cached with the inferred graph, so a
+    warm load costs one file lookup more).  Raises :class:`LayerError` naming the layer
+    file that would change shipped facts and how to remove it, else what
+    :meth:`KnowledgeBase.load` raises."""
+    layer = Path(layer_dir) if layer_dir is not None else default_layer_dir()
+    files = layer_files(layer)
+    kb = KnowledgeBase.load([*SHIPPED_FILES, *files], cache_dir=cache_dir, progress=progress)
+    if files:
+        _check_layer(kb, files, cache_dir=cache_dir, progress=progress)
+    return kb
+
+
+def _check_layer(kb: KnowledgeBase, files: Sequence[Path], *, cache_dir, progress) -> None:
+    """Raise :class:`LayerError` when the layer ``files`` (loaded in ``kb``) change shipped
+    facts; find the file(s) responsible by loading the shipped files with each alone."""
+    from .shipped_facts import describe_changes, record_verdict, shipped_changes, verdict_file
+
+    marker = verdict_file(kb)
+    if marker is not None and marker.exists():
+        return
+    shipped = KnowledgeBase.load(list(SHIPPED_FILES), cache_dir=cache_dir, progress=progress)
+    changes = shipped_changes(shipped.graph, kb.graph, [_asserted(f) for f in files])
+    if not changes:
+        record_verdict(kb)
+        return
+    culprits, own_changes = [], changes
+    if len(files) > 1:
+        for f in files:
+            try:
+                alone = KnowledgeBase.load([*SHIPPED_FILES, f], cache_dir=cache_dir, progress=progress)
+            except ReasonerUnavailableError:
+                raise
+            except KnowledgeBaseError:  # needs another layer file: not the one alone
+                continue
+            own = shipped_changes(shipped.graph, alone.graph, [_asserted(f)])
+            if own:
+                culprits.append(f)
+                own_changes = own
+    if len(culprits) == 1:
+        changes = own_changes
+    culprits = culprits or list(files)
+    raise LayerError(culprits, describe_changes(changes), _removal(culprits))
+
+
+def _removal(files: Sequence[Path]) -> str:
+    """How to remove layer files: ``robohow kb remove NAME`` for a file of one object,
+    else deleting the file."""
+    ways = []
+    for f in files:
+        names = sorted(layer_objects([f]))
+        ways.append(f"robohow kb remove {names[0]} (or delete {f})" if len(names) == 1 else f"delete {f}")
+    return f"to remove {'it' if len(files) == 1 else 'them'}: " + "; ".join(ways)
+
+
+def _asserted(path: Path) -> Graph:
+    """A layer file's own triples (empty when it does not parse: loading said why)."""
+    g = Graph()
+    try:
+        g.parse(str(path), format="turtle")
+    except Exception:
+        pass
+    return g
 
 
 # ------------------------------------------------------------------------------------------
@@ -886,7 +985,7 @@ def add_object(path: PathLike, *, layer_dir: Optional[PathLike] = None,
         raise ExtensionError([problem], source=str(source))
     text, graph = _to_turtle(source)
     existing = layer_files(layer)
-    base = KnowledgeBase.load([*SHIPPED_FILES, *existing], cache_dir=cache_dir)
+    base = load_layered(layer, cache_dir=cache_dir)  # LayerError for a hand-placed file
 
     errors = check_object_graph(graph, base)
     names = _object_names(graph, base)
@@ -911,15 +1010,35 @@ def add_object(path: PathLike, *, layer_dir: Optional[PathLike] = None,
         except KnowledgeBaseError as e:
             raise ExtensionError([str(e).replace(str(candidate), str(source))],
                                  source=str(source)) from None
+        changes = _shipped_changes_of(kb, graph, cache_dir=cache_dir)
+        if changes:
+            raise ExtensionError(changes, source=str(source))
         if check is not None:
             problems = check(kb, names)
             if problems:
                 raise ExtensionError(problems, source=str(source))
 
     _write_atomically(target, text)
+    from .shipped_facts import record_verdict
+
+    record_verdict(kb)  # the layer's next load need not compare again
     # the graph is the one HermiT just produced; only the file list changes
     kb = dataclasses.replace(kb, paths=tuple([*SHIPPED_FILES, *layer_files(layer)]))
     return AddResult(objects=names, path=target, kb=kb)
+
+
+def _shipped_changes_of(kb: KnowledgeBase, graph: Graph, *, cache_dir) -> list[str]:
+    """What the new file would change of the shipped facts (``kb``: shipped + layer +
+    the file; the layer itself was checked), as the lines of an :class:`ExtensionError`."""
+    from .shipped_facts import describe_changes, shipped_changes
+
+    shipped = KnowledgeBase.load(list(SHIPPED_FILES), cache_dir=cache_dir)
+    changes = shipped_changes(shipped.graph, kb.graph, [graph])
+    if not changes:
+        return []
+    return describe_changes(changes) + [
+        "a layer file may add knowledge but not change what the knowledge base infers about "
+        "shipped individuals and classes (above: what HermiT would conclude with this file)"]
 
 
 def _layer_problem(layer: Path) -> Optional[str]:

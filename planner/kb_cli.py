@@ -28,12 +28,14 @@ def layer_dir(args) -> Path:
 
 
 def load_kb(args):
-    """The knowledge base: shipped ontology + user layer, reasoned (from the cache when it can)."""
-    from ontology.extension import layer_files
-    from ontology.kb import SHIPPED_FILES, KnowledgeBase, KnowledgeBaseError
+    """The knowledge base: shipped ontology + user layer, reasoned (from the cache when it
+    can); a layer file that changes shipped facts is bad input (exit 2) naming the file
+    and how to remove it."""
+    from ontology.extension import load_layered
+    from ontology.kb import KnowledgeBaseError
 
     try:
-        return KnowledgeBase.load(list(SHIPPED_FILES) + layer_files(layer_dir(args)), progress=_note)
+        return load_layered(layer_dir(args), progress=_note)
     except KnowledgeBaseError as exc:
         raise CommandError(str(exc)) from None
 

@@ -217,3 +217,152 @@ def test_duplicate_keys_in_an_object_file_are_an_error():
     with pytest.raises(ExtensionError) as info:
         yaml_to_turtle(text, source="dup.yaml")
     assert info.value.errors == ["duplicate key 'travel' on line 4 (first on line 4)"]
+
+
+# ------------------------------------------------------------------------------------------
+# a layer may add knowledge, not change what the shipped knowledge base infers
+# ------------------------------------------------------------------------------------------
+# OWL axioms on new names that change the shipped pr2 (which has no force sensing at the tool)
+HOSTILE = {
+    "same_as": """
+rh:evil_twin owl:sameAs rh:pr2 ; rh:hasComponent rh:evil_ft .
+rh:evil_ft a owl:NamedIndividual, rh:ForceTorqueSensor ; rh:mountedAt rh:wrist .
+""",
+    "inverse_of": """
+rh:evil_component_of a owl:ObjectProperty ; owl:inverseOf rh:hasComponent .
+rh:evil_ft a owl:NamedIndividual, rh:ForceTorqueSensor ; rh:mountedAt rh:wrist ; rh:evil_component_of rh:pr2 .
+""",
+    "has_value": """
+rh:EvilPlatform a owl:Class ; owl:equivalentClass rh:Platform ;
+    rdfs:subClassOf [ a owl:Restriction ; owl:onProperty rh:hasCapability ; owl:hasValue rh:ForceSensingAtTool ] .
+""",
+}
+
+# a new platform with components of shipped classes, and a new task reusing shipped specs
+NEW_PLATFORM_AND_TASK = """\
+@prefix rh:   <https://robohow.invalid/ontology#> .
+@prefix owl:  <http://www.w3.org/2002/07/owl#> .
+@prefix rdfs: <http://www.w3.org/2000/01/rdf-schema#> .
+
+rh:my_arm a owl:NamedIndividual, rh:Platform ;
+    rdfs:label "my arm" ;
+    rh:controlFramework rh:robohow_qp ;
+    rh:hasComponent rh:my_arm_arm, rh:my_arm_gripper, rh:my_arm_wrist_ft .
+rh:my_arm_arm a owl:NamedIndividual, rh:Arm ; rh:dof 6 .
+rh:my_arm_gripper a owl:NamedIndividual, rh:ParallelGripper ; rh:dof 1 .
+rh:my_arm_wrist_ft a owl:NamedIndividual, rh:ForceTorqueSensor ; rh:mountedAt rh:wrist .
+
+rh:stretch a owl:NamedIndividual, rh:Task ;
+    rdfs:label "stretch" ; rh:programName "stretch" ;
+    rh:defaultObject rh:chest_of_drawers ;
+    rh:hasAction rh:stretch_centre .
+rh:stretch_centre a owl:NamedIndividual, rh:Action ;
+    rh:programName "centre" ; rh:actionIndex 1 ; rh:timeout 5.0 ;
+    rh:requiresCapability rh:Manipulation ; rh:hasTemplate rh:tpl_stretch_centre .
+rh:tpl_stretch_centre a owl:NamedIndividual, rh:ConstraintTemplate ;
+    rh:hasConstraint rh:c_joint_limits, rh:c_joint_centring .
+"""
+
+
+def hostile_file(tmp_path: Path, kind: str) -> Path:
+    name = f"evil_{kind}"
+    path = tmp_path / f"{name}.ttl"
+    path.write_text(yaml_to_turtle(CHEST_YAML.format(name=name), source="test") + HOSTILE[kind])
+    return path
+
+
+def tree(d: Path):
+    return None if not d.exists() else sorted(str(p.relative_to(d)) for p in d.rglob("*"))
+
+
+@pytest.mark.java
+@pytest.mark.parametrize("kind", sorted(HOSTILE))
+def test_kb_add_refuses_a_file_that_changes_shipped_facts(tmp_path, capsys, kind):
+    path, layer = hostile_file(tmp_path, kind), tmp_path / "kb"
+    assert main(["kb", "add", str(path), "--kb", str(layer)]) == 2
+    err = capsys.readouterr().err
+    assert f"{path}: rejected, the knowledge base is unchanged:" in err
+    assert "rh:pr2 would gain hasCapability rh:ForceLimitControl, rh:ForceSensingAtTool" in err, err
+    assert "not change what the knowledge base infers about shipped individuals and classes" in err
+    assert len(err.splitlines()) <= 12, "capped to a readable number of lines"
+    assert not layer.exists(), "the layer is as it was (not even created)"
+    assert main(["feasible", "roll_dough", "--robot", "pr2", "--kb", str(layer)]) == 1
+
+
+@pytest.mark.java
+def test_a_hand_placed_file_that_changes_shipped_facts_is_refused_when_loading(tmp_path, capsys):
+    layer = tmp_path / "kb"
+    layer.mkdir()
+    placed = layer / "evil_same_as.ttl"
+    placed.write_text(hostile_file(tmp_path, "same_as").read_text())
+    for command in (["feasible", "roll_dough", "--robot", "pr2"], ["kb", "robots"],
+                    ["kb", "query", "ASK { ?s ?p ?o }"]):
+        assert main([*command, "--kb", str(layer)]) == 2, command
+        err = capsys.readouterr().err
+        assert f"the user-layer file {placed} would change what the shipped knowledge base infers" in err
+        assert "rh:pr2 would gain hasCapability rh:ForceLimitControl, rh:ForceSensingAtTool" in err
+        assert f"to remove it: robohow kb remove evil_same_as (or delete {placed})" in err
+    assert main(["kb", "add", str(REPO / "examples" / "bedside_cabinet.yaml"), "--kb", str(layer)]) == 2
+    assert "not added: the user-layer file" in capsys.readouterr().err
+    assert main(["kb", "remove", "evil_same_as", "--kb", str(layer)]) == 0
+    assert tree(layer) == [".lock"] or tree(layer) == []
+    assert main(["feasible", "roll_dough", "--robot", "pr2", "--kb", str(layer)]) == 1
+
+
+@pytest.mark.java
+def test_a_hand_placed_axiom_about_a_shipped_class_names_the_file_to_delete(tmp_path, capsys):
+    layer = tmp_path / "kb"
+    layer.mkdir()
+    placed = layer / "tweak.ttl"
+    placed.write_text("@prefix rh: <https://robohow.invalid/ontology#> .\n"
+                      "@prefix owl: <http://www.w3.org/2002/07/owl#> .\n"
+                      "@prefix rdfs: <http://www.w3.org/2000/01/rdf-schema#> .\n"
+                      "rh:Platform rdfs:subClassOf [ a owl:Restriction ; owl:onProperty rh:hasCapability ;"
+                      " owl:hasValue rh:ForceSensingAtTool ] .\n")
+    assert main(["feasible", "roll_dough", "--robot", "pr2", "--kb", str(layer)]) == 2
+    err = capsys.readouterr().err
+    assert "rh:pr2 would gain hasCapability rh:ForceLimitControl, rh:ForceSensingAtTool" in err
+    assert "rh:Platform would gain rdfs:subClassOf an anonymous class expression" in err
+    assert f"to remove it: delete {placed}" in err
+
+
+@pytest.mark.java
+def test_a_new_platform_and_a_new_task_reusing_shipped_specs_are_accepted(tmp_path, capsys):
+    from ontology.extension import load_layered
+    from ontology.shipped_facts import verdict_file
+
+    layer = tmp_path / "kb"
+    layer.mkdir()
+    (layer / "my_arm.ttl").write_text(NEW_PLATFORM_AND_TASK)
+    assert main(["feasible", "stretch", "--robot", "my_arm", "--kb", str(layer)]) == 0
+    assert main(["feasible", "roll_dough", "--robot", "my_arm", "--kb", str(layer)]) == 0  # it has a wrist F/T sensor
+    assert main(["feasible", "roll_dough", "--robot", "pr2", "--kb", str(layer)]) == 1  # pr2 unchanged
+    kb = load_layered(layer)
+    assert verdict_file(kb).exists(), "the verdict is cached with the inferred graph"
+    assert "my_arm" in kb.robots() and "stretch" in kb.tasks()
+
+
+def test_the_inverse_of_what_a_new_individual_asserts_is_allowed():
+    """A shipped inverse pair lets a shipped term point back at a new one; nothing else."""
+    import rdflib
+    from rdflib import OWL as O, RDF as R
+
+    from ontology import RH
+    from ontology.shipped_facts import describe_changes, shipped_changes
+
+    shipped = rdflib.Graph()
+    shipped.add((RH.playsRole, O.inverseOf, RH.playedBy))
+    shipped.add((RH.HandlePoint, R.type, RH.FeatureRole))
+    shipped.add((RH.panda, R.type, RH.Platform))
+    combined = rdflib.Graph() + shipped
+    combined.add((RH.new_feature, RH.playsRole, RH.HandlePoint))
+    combined.add((RH.HandlePoint, RH.playedBy, RH.new_feature))  # the inverse: allowed
+    combined.add((RH.new_arm, R.type, RH.Arm))  # an instance of a shipped class: about new_arm
+    assert shipped_changes(shipped, combined) == []
+    combined.add((RH.HandlePoint, RH.playedBy, RH.other_new))  # not asserted by other_new
+    combined.add((RH.panda, RH.hasCapability, RH.ForceSensingAtTool))
+    combined.add((RH.Evil, O.equivalentClass, RH.Platform))
+    lines = describe_changes(shipped_changes(shipped, combined))
+    assert lines == ["rh:panda would gain hasCapability rh:ForceSensingAtTool",
+                     "rh:HandlePoint would gain playedBy rh:other_new",
+                     "rh:Platform would gain owl:equivalentClass rh:Evil"]
