@@ -62,10 +62,11 @@ import os
 import re
 import tempfile
 from collections import defaultdict
+from contextlib import contextmanager
 from dataclasses import dataclass
 from decimal import Decimal
 from pathlib import Path
-from typing import Any, Callable, Iterable, Optional, Sequence
+from typing import Any, Callable, Iterable, Iterator, Optional, Sequence
 
 from rdflib import OWL, RDF, RDFS, XSD, Graph, Literal, URIRef
 from rdflib.term import Node
@@ -76,6 +77,7 @@ from .kb import (
     NUMERIC_DATATYPES,
     RH,
     SHIPPED_FILES,
+    Document,
     InconsistentKnowledgeBaseError,
     KnowledgeBase,
     KnowledgeBaseError,
@@ -92,6 +94,7 @@ __all__ = [
     "check_object_graph",
     "default_layer_dir",
     "layer_files",
+    "layer_lock",
     "layer_objects",
     "load_layered",
     "remove_object",
@@ -969,9 +972,14 @@ def add_object(path: PathLike, *, layer_dir: Optional[PathLike] = None,
     ``cache_dir`` (HermiT's results) to :func:`ontology.kb.default_cache_dir`.
 
     The file is parsed, checked by :func:`check_object_graph` against the shipped files +
-    the layer, and reasoned over by HermiT together with them; only then is its Turtle
-    written to ``<layer_dir>/<object>.ttl`` (a temporary file in the same directory,
-    then ``os.replace``).  ``check(kb, objects)``, when given, is a last check on the
+    the layer, and reasoned over by HermiT together with them (from memory: nothing is
+    written for a rejected file); HermiT's facts about shipped terms must not change
+    (:mod:`ontology.shipped_facts`).  Only then is its Turtle written to
+    ``<layer_dir>/<object>.ttl`` (a temporary file in the same directory, then
+    ``os.replace``), under the layer's lock (:func:`layer_lock`); if another change of
+    the layer happened during the checks, they are done again under the lock, so that
+    two concurrent adds of one name (or of one scene name) cannot both be stored.
+    ``check(kb, objects)``, when given, is a last check on the
     reasoned knowledge base with the new objects (the command line makes sure the
     simulation can build them); the problems it returns reject the file too.  Raises
     :class:`ExtensionError` before anything is written (also for a layer path that is not
@@ -984,6 +992,26 @@ def add_object(path: PathLike, *, layer_dir: Optional[PathLike] = None,
     if problem:
         raise ExtensionError([problem], source=str(source))
     text, graph = _to_turtle(source)
+    # checked first without the lock (a rejected file does not even create the layer),
+    # then, if the layer changed meanwhile, again under it: the checks see what is written
+    seen = _layer_state(layer)
+    kb, names, target = _checked(source, text, graph, layer, cache_dir=cache_dir, check=check)
+    with layer_lock(layer):
+        if _layer_state(layer) != seen:
+            kb, names, target = _checked(source, text, graph, layer, cache_dir=cache_dir, check=check)
+        from .shipped_facts import record_verdict
+
+        record_verdict(kb)  # the layer's next load need not compare again
+        _write_atomically(target, text)
+    # the graph is the one HermiT just produced; only the file list changes
+    kb = dataclasses.replace(kb, paths=tuple([*SHIPPED_FILES, *layer_files(layer)]))
+    return AddResult(objects=names, path=target, kb=kb)
+
+
+def _checked(source: Path, text: str, graph: Graph, layer: Path, *, cache_dir,
+             check) -> tuple[KnowledgeBase, list[str], Path]:
+    """Every check of :func:`add_object` against the layer as it is now; returns the
+    reasoned knowledge base with the file, the new objects and the file to write."""
     existing = layer_files(layer)
     base = load_layered(layer, cache_dir=cache_dir)  # LayerError for a hand-placed file
 
@@ -996,35 +1024,59 @@ def add_object(path: PathLike, *, layer_dir: Optional[PathLike] = None,
     if errors:
         raise ExtensionError(errors, source=str(source))
 
-    with tempfile.TemporaryDirectory(prefix="robohow_kb_add_") as tmp:
-        candidate = Path(tmp) / target.name
-        candidate.write_text(text, encoding="utf-8")
+    candidate = Document(target, text.encode("utf-8"))  # reasoned over from memory
+    try:
+        kb = KnowledgeBase.load([*SHIPPED_FILES, *existing, candidate], cache_dir=cache_dir)
+    except InconsistentKnowledgeBaseError as e:
+        causes = e.causes or [str(e).split(": ", 1)[-1]]
+        raise ExtensionError([f"HermiT finds the knowledge base inconsistent with this file: {c}"
+                              for c in causes], source=str(source)) from None
+    except ReasonerUnavailableError:
+        raise  # not the file's fault
+    except KnowledgeBaseError as e:
+        raise ExtensionError([str(e).replace(str(target), str(source))],
+                             source=str(source)) from None
+    changes = _shipped_changes_of(kb, graph, cache_dir=cache_dir)
+    if changes:
+        raise ExtensionError(changes, source=str(source))
+    if check is not None:
+        problems = check(kb, names)
+        if problems:
+            raise ExtensionError(problems, source=str(source))
+    return kb, names, target
+
+
+LOCK_NAME = ".lock"
+
+
+@contextmanager
+def layer_lock(layer: Path) -> Iterator[None]:
+    """Hold the layer's exclusive lock (``fcntl.flock`` on ``<layer>/.lock``, created with
+    the layer directory): ``kb add`` and ``kb remove`` change the layer under it, so that
+    two concurrent changes are serialised and the second one's checks see the first.
+    The lock goes with the process that holds it, however it ends."""
+    import fcntl
+
+    layer.mkdir(parents=True, exist_ok=True)
+    fd = os.open(layer / LOCK_NAME, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o666)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)  # releases the lock
+
+
+def _layer_state(layer: Path) -> tuple[tuple[str, bytes], ...]:
+    """The layer's files with their contents' digests: equal states mean equal checks."""
+    import hashlib
+
+    out = []
+    for f in layer_files(layer):
         try:
-            kb = KnowledgeBase.load([*SHIPPED_FILES, *existing, candidate], cache_dir=cache_dir)
-        except InconsistentKnowledgeBaseError as e:
-            causes = e.causes or [str(e).split(": ", 1)[-1]]
-            raise ExtensionError([f"HermiT finds the knowledge base inconsistent with this file: {c}"
-                                  for c in causes], source=str(source)) from None
-        except ReasonerUnavailableError:
-            raise  # not the file's fault
-        except KnowledgeBaseError as e:
-            raise ExtensionError([str(e).replace(str(candidate), str(source))],
-                                 source=str(source)) from None
-        changes = _shipped_changes_of(kb, graph, cache_dir=cache_dir)
-        if changes:
-            raise ExtensionError(changes, source=str(source))
-        if check is not None:
-            problems = check(kb, names)
-            if problems:
-                raise ExtensionError(problems, source=str(source))
-
-    _write_atomically(target, text)
-    from .shipped_facts import record_verdict
-
-    record_verdict(kb)  # the layer's next load need not compare again
-    # the graph is the one HermiT just produced; only the file list changes
-    kb = dataclasses.replace(kb, paths=tuple([*SHIPPED_FILES, *layer_files(layer)]))
-    return AddResult(objects=names, path=target, kb=kb)
+            out.append((f.name, hashlib.sha256(f.read_bytes()).digest()))
+        except OSError:
+            out.append((f.name, b""))
+    return tuple(out)
 
 
 def _shipped_changes_of(kb: KnowledgeBase, graph: Graph, *, cache_dir) -> list[str]:
@@ -1087,8 +1139,19 @@ def remove_object(name: str, *, layer_dir: Optional[PathLike] = None,
     layer (a shipped one, or an unknown name), for a file that describes other objects
     too, and when the rest of the layer needs the file (another layer file uses a class or
     individual it declares: the remaining files must load and be consistent without it).
+    The checks and the deletion are done under the layer's lock (:func:`layer_lock`).
+    The file may be one that changes shipped facts (placed in the layer by hand): removing
+    it is how such a layer is repaired.
     """
     layer = Path(layer_dir) if layer_dir is not None else default_layer_dir()
+    if not layer.is_dir():
+        return _remove_checked(name, layer, cache_dir=cache_dir)  # refused: nothing to remove
+    with layer_lock(layer):
+        return _remove_checked(name, layer, cache_dir=cache_dir)
+
+
+def _remove_checked(name: str, layer: Path, *, cache_dir) -> Path:
+    """:func:`remove_object`'s checks and the deletion (under the layer's lock)."""
     iri = RH[name]
     files = layer_files(layer)
     owner, others = None, []

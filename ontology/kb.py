@@ -36,6 +36,7 @@ from rdflib.term import Node
 
 __all__ = [
     "RH",
+    "Document",
     "ONTOLOGY_DIR",
     "SHIPPED_FILES",
     "KnowledgeBase",
@@ -109,9 +110,23 @@ def default_cache_dir() -> Path:
 # ------------------------------------------------------------------------------------------
 # loading and reasoning
 # ------------------------------------------------------------------------------------------
-def _read_files(paths: Sequence[Path]) -> list[tuple[Path, bytes]]:
+@dataclass(frozen=True)
+class Document:
+    """A knowledge-base file given by its contents, for :meth:`KnowledgeBase.load`:
+    ``path`` names it (in messages, for its format and base IRI) but is not read.  ``kb
+    add`` reasons over a candidate file this way, so that nothing is written before the
+    file is accepted (and nothing is left behind when the command is killed)."""
+
+    path: Path
+    data: bytes
+
+
+def _read_files(paths: Sequence[Union[Path, Document]]) -> list[tuple[Path, bytes]]:
     out = []
     for p in paths:
+        if isinstance(p, Document):
+            out.append((p.path, p.data))
+            continue
         try:
             out.append((p, p.read_bytes()))
         except OSError as e:
@@ -432,10 +447,11 @@ class KnowledgeBase:
     cache_file: Optional[Path] = None
 
     @classmethod
-    def load(cls, paths: Optional[Iterable[PathLike]] = None, *,
+    def load(cls, paths: Optional[Iterable[Union[PathLike, Document]]] = None, *,
              cache_dir: Optional[PathLike] = None, reason: bool = True,
              progress: Optional[Callable[[str], None]] = None) -> "KnowledgeBase":
-        """Load ``paths`` (default: the shipped ontology files) and reason over them.
+        """Load ``paths`` (default: the shipped ontology files; a :class:`Document` is a
+        file given by its contents) and reason over them.
 
         With ``reason`` the inferred graph is read from ``cache_dir`` (default
         :func:`default_cache_dir`) when the same file contents were reasoned over before,
@@ -445,10 +461,12 @@ class KnowledgeBase:
         run (a few seconds).
         """
         t0 = time.perf_counter()
-        files = tuple(Path(p) for p in (SHIPPED_FILES if paths is None else paths))
-        if not files:
+        given = tuple(p if isinstance(p, Document) else Path(p)
+                      for p in (SHIPPED_FILES if paths is None else paths))
+        if not given:
             raise KnowledgeBaseError("no knowledge-base files given")
-        contents = _read_files(files)
+        contents = _read_files(given)
+        files = tuple(path for path, _ in contents)
         if not reason:
             g = _parse(contents)
             return cls(g, files, False, False, time.perf_counter() - t0)

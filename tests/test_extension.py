@@ -258,7 +258,8 @@ def test_good_examples_are_accepted(accepted, cache_dir):
     assert isinstance(accepted.cabinet, AddResult)
     assert accepted.cabinet.objects == ["bedside_cabinet"] and accepted.filing.objects == ["filing_drawer"]
     assert accepted.cabinet.path == accepted.layer / "bedside_cabinet.ttl"
-    assert sorted(_snapshot(accepted.layer)) == ["bedside_cabinet.ttl", "filing_drawer.ttl"]  # no temp files
+    # no temp files; .lock serialises the changes of the layer (ontology.extension.layer_lock)
+    assert sorted(_snapshot(accepted.layer)) == [".lock", "bedside_cabinet.ttl", "filing_drawer.ttl"]
     assert accepted.filing.path.read_bytes() == (EXAMPLES / "filing_drawer.ttl").read_bytes()  # Turtle kept as written
 
     kb = KnowledgeBase.load([*SHIPPED_FILES, *layer_files(accepted.layer)], cache_dir=cache_dir)

@@ -305,7 +305,7 @@ def test_a_hand_placed_file_that_changes_shipped_facts_is_refused_when_loading(t
     assert main(["kb", "add", str(REPO / "examples" / "bedside_cabinet.yaml"), "--kb", str(layer)]) == 2
     assert "not added: the user-layer file" in capsys.readouterr().err
     assert main(["kb", "remove", "evil_same_as", "--kb", str(layer)]) == 0
-    assert tree(layer) == [".lock"] or tree(layer) == []
+    assert tree(layer) == [".lock"]
     assert main(["feasible", "roll_dough", "--robot", "pr2", "--kb", str(layer)]) == 1
 
 
@@ -354,6 +354,7 @@ def test_the_inverse_of_what_a_new_individual_asserts_is_allowed():
     shipped.add((RH.playsRole, O.inverseOf, RH.playedBy))
     shipped.add((RH.HandlePoint, R.type, RH.FeatureRole))
     shipped.add((RH.panda, R.type, RH.Platform))
+    shipped.add((RH.Platform, R.type, O.Class))
     combined = rdflib.Graph() + shipped
     combined.add((RH.new_feature, RH.playsRole, RH.HandlePoint))
     combined.add((RH.HandlePoint, RH.playedBy, RH.new_feature))  # the inverse: allowed
@@ -366,3 +367,80 @@ def test_the_inverse_of_what_a_new_individual_asserts_is_allowed():
     assert lines == ["rh:panda would gain hasCapability rh:ForceSensingAtTool",
                      "rh:HandlePoint would gain playedBy rh:other_new",
                      "rh:Platform would gain owl:equivalentClass rh:Evil"]
+
+
+# ------------------------------------------------------------------------------------------
+# changes to a layer are serialised
+# ------------------------------------------------------------------------------------------
+# Adds an object; its check (the last of add_object's checks) waits, the first time, until
+# the other racer has reached its own: both have checked the same layer before either writes.
+RACER = """
+import pathlib, sys, time
+from ontology.extension import ExtensionError, add_object
+me, other, path, layer = map(pathlib.Path, sys.argv[1:5])
+first = [True]
+def rendezvous(kb, names):
+    if first[0]:
+        first[0] = False
+        me.touch()
+        deadline = time.monotonic() + 90
+        while not other.exists() and time.monotonic() < deadline:
+            time.sleep(0.01)
+    return []
+try:
+    result = add_object(path, layer_dir=layer, check=rendezvous)
+except ExtensionError as e:
+    print("rejected:", *e.errors)
+    sys.exit(2)
+print("added", *result.objects)
+"""
+
+
+def race(tmp_path: Path, files: list[Path], layer: Path) -> list[subprocess.CompletedProcess]:
+    """Run one racer per file at once (a few seconds each; HermiT runs in both the first
+    time, on an empty reasoner cache)."""
+    marks = [tmp_path / f"at_check_{i}" for i in range(len(files))]
+    procs = [subprocess.Popen([sys.executable, "-c", RACER, str(marks[i]), str(marks[1 - i]), str(f), str(layer)],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for i, f in enumerate(files)]
+    out = []
+    for p in procs:
+        stdout, stderr = p.communicate(timeout=300)
+        out.append(subprocess.CompletedProcess(p.args, p.returncode, stdout, stderr))
+    assert all(m.exists() for m in marks), "both racers checked the layer before either wrote"
+    return out
+
+
+@pytest.mark.java
+def test_two_concurrent_adds_of_one_name_store_one(tmp_path):
+    layer = tmp_path / "kb"
+    files = []
+    for i in range(2):
+        f = tmp_path / f"copy{i}" / "racer.ttl"  # Turtle: the same bytes whatever the path
+        f.parent.mkdir()
+        f.write_text(yaml_to_turtle(CHEST_YAML.format(name="racer"), source="test"))
+        files.append(f)
+    results = race(tmp_path, files, layer)
+    codes = sorted(r.returncode for r in results)
+    assert codes == [0, 2], [(r.returncode, r.stdout, r.stderr[-1500:]) for r in results]
+    loser = next(r for r in results if r.returncode == 2)
+    assert "rh:racer: an object of this name is already in the knowledge base" in loser.stdout, loser.stdout
+    assert tree(layer) == [".lock", "racer.ttl"]
+
+
+@pytest.mark.java
+def test_two_concurrent_adds_of_one_scene_name_store_one(tmp_path):
+    layer = tmp_path / "kb"
+    files = []
+    for name in ("racer_a", "racer_b"):
+        f = tmp_path / f"{name}.ttl"
+        f.write_text(yaml_to_turtle(CHEST_YAML.format(name=name).replace(f"scene_name: {name}", "scene_name: racing"),
+                                    source="test"))
+        files.append(f)
+    results = race(tmp_path, files, layer)
+    assert sorted(r.returncode for r in results) == [0, 2], [(r.returncode, r.stdout, r.stderr[-1500:]) for r in results]
+    winner = next(r for r in results if r.returncode == 0).stdout.split()[-1]
+    loser = next(r for r in results if r.returncode == 2)
+    assert f"rh:sceneName 'racing' is already used by rh:{winner}" in loser.stdout, loser.stdout
+    assert tree(layer) == [".lock", f"{winner}.ttl"]
+
