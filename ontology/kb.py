@@ -3,9 +3,10 @@
 Pipeline (:meth:`KnowledgeBase.load`):
 
 1. the Turtle files are parsed with rdflib (the *asserted* graph);
-2. unless a cached result exists, the graph is written as RDF/XML to a temporary file,
-   loaded with owlready2 into a fresh ``World`` and classified and realised by HermiT
-   (``sync_reasoner_hermit(world, infer_property_values=True)``).  An inconsistent
+2. unless a cached result exists, the graph is handed as RDF/XML (from memory) to a
+   fresh owlready2 ``World`` and classified and realised by HermiT
+   (``sync_reasoner_hermit(world, infer_property_values=True)``), whose JVM dies with
+   this process and whose input file has no name on disk (:func:`_contained_hermit`).  An inconsistent
    ontology raises :class:`InconsistentKnowledgeBaseError` naming the clash when it can be
    found among the asserted facts (disjoint classes, functional properties, data ranges);
 3. the inferred triples (HermiT's, plus the closures it leaves implicit: every named
@@ -24,11 +25,13 @@ import io
 import os
 import shutil
 import tempfile
+import threading
 import time
 from collections import defaultdict
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Iterable, Optional, Sequence, Union
+from typing import Callable, Iterable, Iterator, Optional, Sequence, Union
 
 import rdflib
 from rdflib import OWL, RDF, RDFS, XSD, BNode, Graph, Literal, Namespace, URIRef
@@ -167,7 +170,12 @@ def _parse(files: Sequence[tuple[Path, bytes]]) -> Graph:
 
 
 def _hermit(asserted: Graph) -> Graph:
-    """Run HermiT through owlready2 on ``asserted``; return the triples it inferred."""
+    """Run HermiT through owlready2 on ``asserted``; return the triples it inferred.
+
+    Nothing of the run is left behind however the process ends (see
+    :func:`_contained_hermit`): the ontology goes to owlready2 from memory, the file
+    HermiT reads has no name on disk, and the JVM dies with this process.
+    """
     import owlready2
     from owlready2.base import OwlReadyInconsistentOntologyError, OwlReadyJavaError
 
@@ -179,25 +187,121 @@ def _hermit(asserted: Graph) -> Graph:
     for t in asserted:
         if t[1] != OWL.imports:  # all files are loaded together: nothing to fetch
             for_owl.add(t)
-    with tempfile.TemporaryDirectory(prefix="robohow_kb_") as tmp:
-        rdfxml = Path(tmp) / "kb.owl"
-        for_owl.serialize(destination=str(rdfxml), format="xml")
-        world = owlready2.World()
-        try:
-            world.get_ontology(rdfxml.as_uri()).load()
+    rdfxml = for_owl.serialize(format="xml", encoding="utf-8")
+    world = owlready2.World()
+    try:
+        world.get_ontology(_REASONED_ONTOLOGY).load(fileobj=io.BytesIO(rdfxml))
+        with _contained_hermit():
             try:
-                owlready2.sync_reasoner_hermit(world, infer_property_values=True, debug=0)
+                owlready2.sync_reasoner_hermit(world, infer_property_values=True, debug=0,
+                                               keep_tmp_file=True)  # an fd, see _UnnamedFile
             except OwlReadyInconsistentOntologyError:
                 raise _InconsistentSignal() from None
             except OwlReadyJavaError as e:
                 raise KnowledgeBaseError(f"HermiT failed: {e}") from None
-            buf = io.BytesIO()
-            world.get_ontology(_INFERRED_ONTOLOGY).save(buf, format="ntriples")
-        finally:
-            world.close()
+        buf = io.BytesIO()
+        world.get_ontology(_INFERRED_ONTOLOGY).save(buf, format="ntriples")
+    finally:
+        world.close()
     inferred = Graph()
     inferred.parse(data=buf.getvalue().decode("utf-8"), format="nt")
     return inferred
+
+
+_REASONED_ONTOLOGY = "https://robohow.invalid/reasoned.owl"  # the name of the loaded union
+_HERMIT_LOCK = threading.Lock()  # one HermiT run at a time per process (it patches owlready2)
+
+
+class _UnnamedFile:
+    """owlready2's temporary file for HermiT's input, without a name on disk: an unlinked
+    temporary file that the JVM inherits and opens as ``/dev/fd/N``.  It disappears with
+    this process, even when the process is killed (SIGKILL) during the run."""
+
+    def __init__(self, *args, **kwargs):
+        self._file = tempfile.TemporaryFile()  # O_TMPFILE or unlinked at once
+        self.fd = self._file.fileno()
+        self.name = f"/dev/fd/{self.fd}"
+
+    def write(self, data) -> int:
+        return self._file.write(data)
+
+    def close(self) -> None:  # owlready2 closes it before starting the JVM, which reads it
+        self._file.flush()
+
+    def dispose(self) -> None:
+        self._file.close()
+
+
+def _die_with_parent(parent: int) -> Callable[[], None]:
+    """A ``preexec_fn`` that makes the child get SIGKILL when ``parent`` dies
+    (``prctl(PR_SET_PDEATHSIG)``, Linux), checking that the parent did not die first."""
+    import ctypes
+    import signal
+
+    libc = ctypes.CDLL(None, use_errno=True)
+    prctl = libc.prctl
+    PR_SET_PDEATHSIG = 1
+
+    def preexec() -> None:
+        prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        if os.getppid() != parent:  # the parent died before the prctl: the signal is lost
+            os._exit(1)
+
+    return preexec
+
+
+def _run_jvm(files: list, command: Sequence[str], stderr=None, **kwargs) -> bytes:
+    """owlready2's ``subprocess.check_output`` for HermiT: the JVM gets the unnamed input
+    files, writes no perf-data file (``-XX:-UsePerfData``: /tmp/hsperfdata_*), runs in
+    its own session (Ctrl-C reaches this process, which kills it) and dies with this
+    process (PR_SET_PDEATHSIG).  Any exception here (KeyboardInterrupt included) kills
+    and reaps it first."""
+    import subprocess
+
+    command = [command[0], "-XX:-UsePerfData", *command[1:]]
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=stderr, stdin=subprocess.DEVNULL,
+                            pass_fds=[f.fd for f in files], start_new_session=True,
+                            preexec_fn=_die_with_parent(os.getpid()))
+    try:
+        output, _ = proc.communicate()
+    except BaseException:
+        proc.kill()
+        proc.wait()
+        raise
+    if proc.returncode:
+        raise subprocess.CalledProcessError(proc.returncode, command, output=output)
+    return output
+
+
+@contextmanager
+def _contained_hermit() -> Iterator[None]:
+    """Run owlready2's ``sync_reasoner_hermit`` with its temporary file and its JVM
+    replaced by :class:`_UnnamedFile` and :func:`_run_jvm` (owlready2 starts Java with
+    ``subprocess.check_output`` on a ``NamedTemporaryFile(delete=False)`` in /tmp, which a
+    killed command would leave behind, with the JVM running)."""
+    import subprocess
+    import types
+
+    import owlready2.reasoning as reasoning
+
+    files: list[_UnnamedFile] = []
+
+    def named_temporary_file(*args, **kwargs) -> _UnnamedFile:
+        files.append(_UnnamedFile())
+        return files[-1]
+
+    with _HERMIT_LOCK:
+        saved = reasoning.tempfile, reasoning.subprocess
+        reasoning.tempfile = types.SimpleNamespace(NamedTemporaryFile=named_temporary_file)
+        reasoning.subprocess = types.SimpleNamespace(
+            check_output=lambda command, **kw: _run_jvm(files, command, **kw),
+            CalledProcessError=subprocess.CalledProcessError, STDOUT=subprocess.STDOUT)
+        try:
+            yield
+        finally:
+            reasoning.tempfile, reasoning.subprocess = saved
+            for f in files:
+                f.dispose()
 
 
 class _InconsistentSignal(Exception):
@@ -632,6 +736,7 @@ def _prepare(query: str):
 
 def _write_cache(g: Graph, cache_file: Path) -> None:
     """Write the inferred graph atomically; a cache that cannot be written is skipped."""
+    tmp = None
     try:
         cache_file.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=".inferred-", suffix=".nt", dir=cache_file.parent)
@@ -639,4 +744,15 @@ def _write_cache(g: Graph, cache_file: Path) -> None:
             g.serialize(destination=f, format="nt", encoding="utf-8")
         os.replace(tmp, cache_file)
     except OSError:
-        pass
+        _unlink_quietly(tmp)
+    except BaseException:  # interrupted: no half-written file left in the cache
+        _unlink_quietly(tmp)
+        raise
+
+
+def _unlink_quietly(path: Optional[str]) -> None:
+    if path is not None:
+        try:
+            os.unlink(path)
+        except OSError:
+            pass

@@ -1,6 +1,9 @@
 """The knowledge-base commands of ``robohow``: ``kb``, ``actions``, ``feasible``, ``spec``,
 and the feasibility check and request for help of ``run``.
 
+Each command that may start HermiT ends on SIGINT / SIGTERM with one line and exit 130 /
+143 (:func:`planner.console.interruptible`); ``run`` handles its interrupts itself.
+
 Every command reads the shipped ontology plus the user layer (``--kb DIR``, else
 ``$ROBOHOW_KB``, else the user data directory; see :mod:`ontology.extension`).
 """
@@ -12,7 +15,7 @@ import sys
 from pathlib import Path
 from typing import Optional
 
-from planner.console import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, CommandError
+from planner.console import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, CommandError, interruptible
 from planner.console import err as _err
 from planner.console import err as _note  # progress and notes go to standard error too
 from planner.console import report_program_errors
@@ -72,6 +75,7 @@ def _dump(data) -> None:
 # ------------------------------------------------------------------------------------------
 # robohow kb ...
 # ------------------------------------------------------------------------------------------
+@interruptible
 def cmd_kb_list(args) -> int:
     kb = load_kb(args)
     rows = _listing(kb, args.what)
@@ -145,6 +149,7 @@ def _object_layers(kb, shipped: set) -> dict[str, str]:
             layer_objects([p for p in kb.paths if p.resolve() not in shipped]).items()}
 
 
+@interruptible
 def cmd_kb_query(args) -> int:
     from ontology.kb import KnowledgeBaseError
 
@@ -193,6 +198,7 @@ def cmd_kb_query(args) -> int:
     return EXIT_OK
 
 
+@interruptible
 def cmd_kb_add(args) -> int:
     from knowledge.reasoner import Reasoner
     from ontology.extension import ExtensionError, add_object
@@ -241,6 +247,7 @@ def _print_what_is_feasible(reasoner, objects: list[str]) -> None:
                     print(f"    - {line}")
 
 
+@interruptible
 def cmd_kb_remove(args) -> int:
     from ontology.extension import ExtensionError, remove_object
     from ontology.kb import KnowledgeBaseError
@@ -277,6 +284,7 @@ def _buildable(kb, objects: list[str]) -> list[str]:
 # ------------------------------------------------------------------------------------------
 # robohow actions / feasible / spec
 # ------------------------------------------------------------------------------------------
+@interruptible
 def cmd_actions(args) -> int:
     from ontology.kb import KnowledgeBaseError
 
@@ -322,6 +330,7 @@ def _chain(chain) -> str:
     return render_chain(chain)
 
 
+@interruptible
 def cmd_feasible(args) -> int:
     reasoner = open_reasoner(args)
     _names(reasoner, args, allow_all=True)
@@ -347,6 +356,7 @@ def cmd_feasible(args) -> int:
     return EXIT_OK if f.feasible else EXIT_FAILED
 
 
+@interruptible
 def cmd_spec(args) -> int:
     from controller.language import ProgramError, program_from_data
 

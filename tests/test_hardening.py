@@ -444,3 +444,106 @@ def test_two_concurrent_adds_of_one_scene_name_store_one(tmp_path):
     assert f"rh:sceneName 'racing' is already used by rh:{winner}" in loser.stdout, loser.stdout
     assert tree(layer) == [".lock", f"{winner}.ttl"]
 
+
+# ------------------------------------------------------------------------------------------
+# interrupts and kills while HermiT runs
+# ------------------------------------------------------------------------------------------
+def _children(pid: int) -> list[tuple[int, str]]:
+    """(pid, command name) of the processes whose parent is ``pid``."""
+    out = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                stat = (d / "stat").read_text()
+            except OSError:
+                continue
+            comm = stat[stat.index("(") + 1:stat.rindex(")")]
+            ppid = int(stat[stat.rindex(")") + 2:].split()[1])
+            if ppid == pid:
+                out.append((int(d.name), comm))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat[stat.rindex(")") + 2] != "Z"
+
+
+def _wait_for(condition, timeout: float) -> bool:
+    import time
+
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        time.sleep(0.05)
+    return condition()
+
+
+def _kb_add_with_hermit_running(tmp_path: Path):
+    """Start ``robohow kb add`` on an empty reasoner cache, with a private TMPDIR; return
+    the process and its JVM's pid once HermiT runs."""
+    env = dict(os.environ, ROBOHOW_CACHE_DIR=str(tmp_path / "cache"), TMPDIR=str(tmp_path / "tmp"))
+    (tmp_path / "tmp").mkdir()
+    proc = subprocess.Popen([*robohow_cmd(), "kb", "add", str(REPO / "examples" / "bedside_cabinet.yaml"),
+                             "--kb", str(tmp_path / "kb")], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    java = []
+
+    def jvm_started() -> bool:
+        java[:] = [pid for pid, comm in _children(proc.pid) if comm == "java"]
+        return bool(java) or proc.poll() is not None
+
+    assert _wait_for(jvm_started, 120) and java, "HermiT's JVM did not start"
+    return proc, java[0]
+
+
+def _leftovers(tmp_path: Path, java: int) -> list[str]:
+    """Temporary files of the run: in its TMPDIR, the JVM's perf-data file, the layer."""
+    found = [str(p) for p in (tmp_path / "tmp").rglob("*")]
+    found += [str(p) for p in Path("/tmp").glob(f"hsperfdata_*/{java}")]
+    if (tmp_path / "kb").exists():
+        found += [str(p) for p in (tmp_path / "kb").rglob("*")]
+    return found
+
+
+@pytest.mark.java
+def test_a_killed_kb_add_leaves_no_jvm_and_no_temporary_files(tmp_path):
+    import signal
+
+    proc, java = _kb_add_with_hermit_running(tmp_path)
+    try:
+        # stopped, the JVM cannot finish nor die of a broken pipe: only a signal sent at
+        # its parent's death (SIGKILL, which ends stopped processes too) can end it
+        os.kill(java, signal.SIGSTOP)
+        proc.send_signal(signal.SIGKILL)
+        proc.communicate(timeout=30)
+        assert _wait_for(lambda: not _alive(java), 10), "the JVM outlived the killed kb add"
+    finally:
+        if _alive(java):
+            os.kill(java, signal.SIGKILL)
+    assert _leftovers(tmp_path, java) == []
+
+
+@pytest.mark.java
+@pytest.mark.parametrize("signame, code, line", [("SIGINT", 130, "robohow: interrupted (SIGINT)"),
+                                                  ("SIGTERM", 143, "robohow: terminated (SIGTERM)")])
+def test_an_interrupted_kb_add_says_so_in_one_line(tmp_path, signame, code, line):
+    import signal
+
+    proc, java = _kb_add_with_hermit_running(tmp_path)
+    try:
+        proc.send_signal(getattr(signal, signame))
+        out, err = proc.communicate(timeout=30)
+        assert _wait_for(lambda: not _alive(java), 10), "the JVM outlived the interrupted kb add"
+    finally:
+        if _alive(java):
+            os.kill(java, signal.SIGKILL)
+    assert proc.returncode == code, err[-3000:]
+    assert "Traceback" not in err
+    assert err.strip().splitlines()[-1] == line, err
+    assert out == ""
+    assert _leftovers(tmp_path, java) == []
