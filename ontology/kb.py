@@ -694,6 +694,40 @@ class KnowledgeBase:
         except Exception as e:  # pyparsing / rdflib errors
             raise KnowledgeBaseError(f"bad SPARQL query: {e}") from None
 
+    def sparql_stream(self, query: str) -> tuple[str, list[str], Iterator[tuple]]:
+        """Run a read-only SPARQL query lazily: ``(kind, columns, rows)``.
+
+        SELECT rows come one by one as rdflib's evaluation produces them and none is kept,
+        so a caller that stops after N rows (``robohow kb query --limit``) runs in bounded
+        memory even on a cross product; ORDER BY, DISTINCT, GROUP BY and CONSTRUCT still
+        see every solution before the first row (bound them in time).  ASK gives
+        ``[(bool,)]``, CONSTRUCT and DESCRIBE triples.  Raises
+        :class:`KnowledgeBaseError` for a query that does not parse, an update, SERVICE or
+        FROM, and (while the rows are read) for an evaluation error.
+        """
+        prepared = _prepare(query)
+        main = prepared.algebra
+        if main.name == "SelectQuery":
+            return "SELECT", [str(v) for v in (main.get("PV") or [])], self._select_rows(prepared)
+        rows = self.sparql(query)
+        return ("ASK" if main.name == "AskQuery" else "GRAPH"), [], iter(rows)
+
+    def _select_rows(self, prepared) -> Iterator[tuple]:
+        """evalSelectQuery without rdflib's Result, which keeps every row it yields."""
+        from rdflib.plugins.sparql.evaluate import evalPart
+        from rdflib.plugins.sparql.sparql import QueryContext
+
+        main = prepared.algebra
+        ctx = QueryContext(self.graph, initBindings={}, datasetClause=main.datasetClause)
+        ctx.prologue = prepared.prologue
+        variables = list(main.get("PV") or [])
+        try:
+            for b in evalPart(ctx, main.p):
+                if b:
+                    yield tuple(b.get(v) for v in variables)
+        except Exception as e:  # a bad regex, a type error in an expression, ...
+            raise KnowledgeBaseError(f"bad SPARQL query: {' '.join(str(e).split())}") from None
+
     def sparql_variables(self, query: str) -> list[str]:
         """The names of a SELECT query's result columns (empty for ASK, CONSTRUCT, DESCRIBE)."""
         algebra = _prepare(query).algebra
@@ -709,18 +743,28 @@ class KnowledgeBase:
         return out
 
 
+READ_ONLY = ("the knowledge base is read-only: SELECT, ASK, CONSTRUCT or DESCRIBE only "
+             "(robohow kb add and kb remove change the user layer)")
+
+
 def _prepare(query: str):
-    """Parse and translate a SPARQL query (prefixes of the KB predefined).  A query with a
-    SERVICE pattern is refused: rdflib would fetch from the network, and the knowledge base
-    is local (checked on the algebra, so escapes or the word in a literal do not matter)."""
+    """Parse and translate a SPARQL query (prefixes of the KB predefined).  Refused: an
+    update (INSERT, DELETE, LOAD, CLEAR, ...: the store is read-only), a SERVICE pattern
+    and a FROM clause (rdflib would fetch from the network, and the knowledge base is
+    local; checked on the algebra, so escapes or the words in a literal do not matter)."""
     from rdflib.plugins.sparql.algebra import translateQuery
-    from rdflib.plugins.sparql.parser import parseQuery
+    from rdflib.plugins.sparql.parser import parseQuery, parseUpdate
     from rdflib.plugins.sparql.parserutils import CompValue
 
     try:
         prepared = translateQuery(parseQuery(query), initNs=_PREFIXES)
     except Exception as e:  # pyparsing / rdflib errors
-        raise KnowledgeBaseError(f"bad SPARQL query: {e}") from None
+        try:
+            parseUpdate(query)
+        except Exception:
+            raise KnowledgeBaseError(f"bad SPARQL query: {' '.join(str(e).split())} (a read-only "
+                                     "knowledge base: SELECT, ASK, CONSTRUCT or DESCRIBE)") from None
+        raise KnowledgeBaseError(f"not run: an update; {READ_ONLY}") from None
 
     def has_service(node) -> bool:
         if isinstance(node, CompValue):
@@ -731,6 +775,9 @@ def _prepare(query: str):
 
     if has_service(prepared.algebra):
         raise KnowledgeBaseError("bad SPARQL query: SERVICE (federated queries) is not supported")
+    if prepared.algebra.get("datasetClause"):
+        raise KnowledgeBaseError("bad SPARQL query: FROM and FROM NAMED (loading other graphs) are "
+                                 f"not supported; {READ_ONLY}")
     return prepared
 
 

@@ -118,6 +118,21 @@ def _seed(text: str) -> int:
     return value
 
 
+def _positive(kind):
+    """An argparse type: a positive ``kind`` (int or float), finite."""
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a number: {text}") from None
+        if not (value > 0 and value != float("inf")):
+            raise argparse.ArgumentTypeError(f"must be positive, not {text}")
+        return value
+
+    parse.__name__ = kind.__name__
+    return parse
+
+
 def build_parser() -> argparse.ArgumentParser:
     from planner import kb_cli
 
@@ -175,9 +190,16 @@ def build_parser() -> argparse.ArgumentParser:
         kl = ksub.add_parser(what, parents=[kb_opt], help=f"list the {text}")
         kl.add_argument("--json", action="store_true", help="JSON output")
         kl.set_defaults(func=kb_cli.cmd_kb_list, what=what)
-    kq = ksub.add_parser("query", parents=[kb_opt], help="run a SPARQL query (prefix rh: predefined)")
+    kq = ksub.add_parser("query", parents=[kb_opt], help="run a read-only SPARQL query (prefix rh: predefined)",
+                         description="Run a SPARQL SELECT, ASK, CONSTRUCT or DESCRIBE query (the store is "
+                         "read-only: updates, SERVICE and FROM are refused) and print the rows as they come, "
+                         "at most --limit of them, for at most --timeout seconds (then exit 1).")
     kq.add_argument("sparql", help='e.g. "SELECT ?c WHERE { rh:panda rh:hasCapability ?c }"')
-    kq.add_argument("--json", action="store_true", help="JSON output")
+    kq.add_argument("--json", action="store_true", help="JSON output (an array of rows)")
+    kq.add_argument("--limit", type=_positive(int), default=1000, metavar="N",
+                    help="print at most N rows (default 1000; a cut is said on standard error)")
+    kq.add_argument("--timeout", type=_positive(float), default=10.0, metavar="S",
+                    help="stop after S seconds, exit 1 (default 10)")
     kq.set_defaults(func=kb_cli.cmd_kb_query)
     kadd = ksub.add_parser("add", parents=[kb_opt], help="add an object (Turtle/OWL, or YAML) to the user layer",
                            description="Check a new object model (required features, unit versors, known joint "

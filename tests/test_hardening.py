@@ -547,3 +547,73 @@ def test_an_interrupted_kb_add_says_so_in_one_line(tmp_path, signame, code, line
     assert err.strip().splitlines()[-1] == line, err
     assert out == ""
     assert _leftovers(tmp_path, java) == []
+
+
+# ------------------------------------------------------------------------------------------
+# kb query: streamed, capped, timed, read-only
+# ------------------------------------------------------------------------------------------
+CROSS_PRODUCT = "SELECT * WHERE { ?a ?b ?c . ?d ?e ?f }"  # ~40 million rows on the shipped KB
+
+
+def test_kb_query_streams_a_cross_product_up_to_the_default_limit(tmp_path):
+    res = bounded_run([*robohow_cmd(), "kb", "query", CROSS_PRODUCT, "--kb", str(tmp_path / "kb")],
+                      memory=1024 * MiB, timeout=120)
+    assert res.returncode == 0, res.stderr[-2000:]
+    lines = res.stdout.splitlines()
+    assert len(lines) == 1 + 1000 and sorted(lines[0].split("\t")) == ["a", "b", "c", "d", "e", "f"]
+    assert res.stderr.strip().splitlines()[-1] == \
+        "robohow: kb query: the first 1000 rows only; more were cut (--limit N for more)"
+
+
+def test_kb_query_stops_at_its_time_limit_in_bounded_memory(tmp_path):
+    res = bounded_run([*robohow_cmd(), "kb", "query", CROSS_PRODUCT, "--limit", "100000000", "--timeout", "2",
+                       "--kb", str(tmp_path / "kb")], memory=1024 * MiB, timeout=120)
+    assert res.returncode == 1, res.stderr[-2000:]
+    printed = len(res.stdout.splitlines()) - 1
+    assert printed > 0, "rows are printed as they come"
+    assert res.stderr.strip().splitlines()[-1] == \
+        f"robohow: kb query: stopped after 2 s (--timeout), {printed} rows printed"
+
+
+def test_kb_query_stops_a_query_that_yields_nothing_for_long(tmp_path, capsys):
+    """ORDER BY sees every solution before the first row: the time limit still stops it."""
+    query = "SELECT ?a WHERE { ?a ?b ?c . ?d ?e ?f } ORDER BY ?f"
+    assert main(["kb", "query", query, "--timeout", "1", "--kb", str(tmp_path / "kb")]) == 1
+    captured = capsys.readouterr()
+    assert captured.out == "a\n"
+    assert captured.err.strip().splitlines()[-1] == "robohow: kb query: stopped after 1 s (--timeout), 0 rows printed"
+
+
+def test_kb_query_json_is_valid_when_cut(tmp_path, capsys):
+    assert main(["kb", "query", "SELECT ?c WHERE { rh:pr2 rh:hasCapability ?c }", "--json", "--limit", "3",
+                 "--kb", str(tmp_path / "kb")]) == 0
+    captured = capsys.readouterr()
+    rows = json.loads(captured.out)
+    assert len(rows) == 3 and all(set(r) == {"c"} for r in rows)
+    assert "the first 3 rows only" in captured.err
+    assert main(["kb", "query", "SELECT ?c WHERE { rh:pr2 rh:hasCapability rh:Nothing }", "--json",
+                 "--kb", str(tmp_path / "kb")]) == 0
+    assert json.loads(capsys.readouterr().out) == []
+
+
+@pytest.mark.parametrize("update", [
+    "INSERT DATA { rh:pr2 rh:hasCapability rh:ForceSensingAtTool }",
+    "DELETE WHERE { ?s ?p ?o }",
+    "LOAD <http://127.0.0.1:9/evil.ttl>",
+    "CLEAR ALL",
+    "DROP GRAPH <http://x/>",
+])
+def test_kb_query_refuses_updates_saying_the_store_is_read_only(tmp_path, capsys, update):
+    assert main(["kb", "query", update, "--kb", str(tmp_path / "kb")]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and "the knowledge base is read-only" in lines[0], lines
+
+
+def test_kb_query_refuses_from_and_keeps_refusing_service(tmp_path, capsys):
+    for query, word in (("SELECT * FROM <http://127.0.0.1:9/> WHERE { ?a ?b ?c }", "FROM"),
+                        ("SELECT * WHERE { SERVICE <http://127.0.0.1:9/> { ?a ?b ?c } }", "SERVICE")):
+        assert main(["kb", "query", query, "--kb", str(tmp_path / "kb")]) == 2
+        err = capsys.readouterr().err
+        assert f"{word}" in err and "not supported" in err, err
+    assert main(["kb", "query", "SELECT WHERE {", "--kb", str(tmp_path / "kb")]) == 2
+    assert "read-only" in capsys.readouterr().err

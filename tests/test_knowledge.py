@@ -334,7 +334,7 @@ def test_cli_kb_add_then_plan_and_run_the_new_object(tmp_path, capsys):
     assert main(["kb", "add", str(REPO / "examples" / "bedside_cabinet.yaml"), *kb]) == 0
     assert "added bedside_cabinet" in capsys.readouterr().out
     before = _snapshot(layer)
-    assert list(before) == ["bedside_cabinet.ttl"]
+    assert list(before) == [".lock", "bedside_cabinet.ttl"]  # .lock: kb add and kb remove hold it
     umask = os.umask(0)
     os.umask(umask)
     assert (layer / "bedside_cabinet.ttl").stat().st_mode & 0o777 == 0o666 & ~umask  # an ordinary file
@@ -480,7 +480,7 @@ def test_cli_kb_remove(tmp_path, capsys):
     assert _snapshot(layer) == before
     assert main(["kb", "remove", "second_drawer", *kb]) == 0
     assert main(["kb", "remove", "filing_drawer", *kb]) == 0
-    assert _snapshot(layer) == {}
+    assert _snapshot(layer) == {".lock": b""}  # the layer's lock file stays
     assert main(["feasible", "open_drawer", "--object", "filing_drawer", "--robot", "panda", *kb]) == 2
 
 
