@@ -1,7 +1,9 @@
 """The ``robohow`` command line.
 
-Exit codes: 0 success, 1 the task ended in a failure state, 2 bad input, 3 an internal
-error (a bug: the traceback is printed).
+Exit codes: 0 success, 1 the task ended in a failure state (or, for ``kb query``, its
+time limit ran out), 2 bad input, 3 an internal error (a bug: the traceback is printed);
+130 / 143 a knowledge-base command stopped by SIGINT / SIGTERM
+(:func:`planner.console.interruptible`).
 """
 from __future__ import annotations
 
