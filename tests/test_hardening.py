@@ -617,3 +617,25 @@ def test_kb_query_refuses_from_and_keeps_refusing_service(tmp_path, capsys):
         assert f"{word}" in err and "not supported" in err, err
     assert main(["kb", "query", "SELECT WHERE {", "--kb", str(tmp_path / "kb")]) == 2
     assert "read-only" in capsys.readouterr().err
+
+
+def test_interruptible_commands_end_in_one_line_with_the_signal_exit_code(capsys):
+    import signal
+
+    from planner.console import Terminated, interruptible
+
+    @interruptible
+    def interrupted(args):
+        raise KeyboardInterrupt
+
+    @interruptible
+    def terminated(args):
+        os.kill(os.getpid(), signal.SIGTERM)  # the handler raises Terminated here
+        raise AssertionError("not reached")
+
+    before = signal.getsignal(signal.SIGTERM)
+    assert interrupted(None) == 130
+    assert terminated(None) == 143
+    assert capsys.readouterr().err.splitlines() == ["robohow: interrupted (SIGINT)", "robohow: terminated (SIGTERM)"]
+    assert signal.getsignal(signal.SIGTERM) is before, "the previous SIGTERM handler is restored"
+    assert issubclass(Terminated, BaseException) and not issubclass(Terminated, Exception)
