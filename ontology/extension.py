@@ -14,7 +14,12 @@ A file is accepted only when
    links, a joint tree, well-formed features with unit directions, and every feature role
    that the tasks for their class need (a new ``rh:ChestOfDrawers`` must offer what
    ``rh:open_drawer`` binds), with new names only;
-3. HermiT finds the shipped files + the layer + the new file consistent.
+3. HermiT finds the shipped files + the layer + the new file consistent;
+4. HermiT infers nothing new about the shipped individuals, classes and properties with
+   the file (:mod:`ontology.shipped_facts`): a layer adds knowledge, it does not change
+   what shipped robots can do.  Loading the knowledge base (:func:`load_layered`, every
+   command) applies the same rule to the files already in the layer, so that one placed
+   there by hand is refused (:class:`LayerError`) with the file named.
 
 Only then is the Turtle written to ``<layer_dir>/<object>.ttl`` (atomically).  A rejected
 file raises :class:`ExtensionError` with one plain-English message per problem and leaves
@@ -57,18 +62,22 @@ import os
 import re
 import tempfile
 from collections import defaultdict
+from contextlib import contextmanager
 from dataclasses import dataclass
 from decimal import Decimal
 from pathlib import Path
-from typing import Any, Callable, Iterable, Optional, Sequence
+from typing import Any, Callable, Iterable, Iterator, Optional, Sequence
 
 from rdflib import OWL, RDF, RDFS, XSD, Graph, Literal, URIRef
 from rdflib.term import Node
+
+from controller.documents import DocumentError, brief, read_text
 
 from .kb import (
     NUMERIC_DATATYPES,
     RH,
     SHIPPED_FILES,
+    Document,
     InconsistentKnowledgeBaseError,
     KnowledgeBase,
     KnowledgeBaseError,
@@ -80,11 +89,14 @@ from .kb import (
 __all__ = [
     "AddResult",
     "ExtensionError",
+    "LayerError",
     "add_object",
     "check_object_graph",
     "default_layer_dir",
     "layer_files",
+    "layer_lock",
     "layer_objects",
+    "load_layered",
     "remove_object",
     "yaml_to_turtle",
 ]
@@ -134,6 +146,30 @@ class ExtensionError(KnowledgeBaseError):
         super().__init__(message)
 
 
+class LayerError(KnowledgeBaseError):
+    """A file of the user layer changes what the knowledge base infers about shipped
+    terms (:mod:`ontology.shipped_facts`): one placed there by hand, since ``kb add``
+    refuses such files.  Every command that loads the knowledge base refuses to run on it.
+
+    Attributes
+    ----------
+    files:
+        The layer files responsible (all of them when no single file is).
+    changes:
+        The plain-English lines of :func:`ontology.shipped_facts.describe_changes`.
+    """
+
+    def __init__(self, files: Sequence[Path], changes: Sequence[str], removal: str):
+        self.files = list(files)
+        self.changes = list(changes)
+        which = (f"the user-layer file {self.files[0]}" if len(self.files) == 1 else
+                 "the user-layer files " + ", ".join(map(str, self.files)) + " together")
+        super().__init__(
+            f"{which} would change what the shipped knowledge base infers (a layer may add "
+            "knowledge, not change the facts of shipped individuals and classes):\n"
+            + "\n".join(f"  - {c}" for c in self.changes) + f"\n{removal}")
+
+
 @dataclass(frozen=True)
 class AddResult:
     """What :func:`add_object` stored.
@@ -173,6 +209,74 @@ def layer_files(layer_dir: PathLike) -> list[Path]:
     return sorted(p for p in d.glob("*.ttl") if p.is_file() and not p.name.startswith("."))
 
 
+def load_layered(layer_dir: Optional[PathLike] = None, *, cache_dir: Optional[PathLike] = None,
+                 progress: Optional[Callable[[str], None]] = None) -> KnowledgeBase:
+    """The knowledge base of the shipped files + the layer's files, reasoned, after
+    checking that the layer changes nothing that the shipped files infer (see
+    :mod:`ontology.shipped_facts`; the verdict is cached with the inferred graph, so a
+    warm load costs one file lookup more).  Raises :class:`LayerError` naming the layer
+    file that would change shipped facts and how to remove it, else what
+    :meth:`KnowledgeBase.load` raises."""
+    layer = Path(layer_dir) if layer_dir is not None else default_layer_dir()
+    files = layer_files(layer)
+    kb = KnowledgeBase.load([*SHIPPED_FILES, *files], cache_dir=cache_dir, progress=progress)
+    if files:
+        _check_layer(kb, files, cache_dir=cache_dir, progress=progress)
+    return kb
+
+
+def _check_layer(kb: KnowledgeBase, files: Sequence[Path], *, cache_dir, progress) -> None:
+    """Raise :class:`LayerError` when the layer ``files`` (loaded in ``kb``) change shipped
+    facts; find the file(s) responsible by loading the shipped files with each alone."""
+    from .shipped_facts import describe_changes, record_verdict, shipped_changes, verdict_file
+
+    marker = verdict_file(kb)
+    if marker is not None and marker.exists():
+        return
+    shipped = KnowledgeBase.load(list(SHIPPED_FILES), cache_dir=cache_dir, progress=progress)
+    changes = shipped_changes(shipped.graph, kb.graph, [_asserted(f) for f in files])
+    if not changes:
+        record_verdict(kb)
+        return
+    culprits, own_changes = [], changes
+    if len(files) > 1:
+        for f in files:
+            try:
+                alone = KnowledgeBase.load([*SHIPPED_FILES, f], cache_dir=cache_dir, progress=progress)
+            except ReasonerUnavailableError:
+                raise
+            except KnowledgeBaseError:  # needs another layer file: not the one alone
+                continue
+            own = shipped_changes(shipped.graph, alone.graph, [_asserted(f)])
+            if own:
+                culprits.append(f)
+                own_changes = own
+    if len(culprits) == 1:
+        changes = own_changes
+    culprits = culprits or list(files)
+    raise LayerError(culprits, describe_changes(changes), _removal(culprits))
+
+
+def _removal(files: Sequence[Path]) -> str:
+    """How to remove layer files: ``robohow kb remove NAME`` for a file of one object,
+    else deleting the file."""
+    ways = []
+    for f in files:
+        names = sorted(layer_objects([f]))
+        ways.append(f"robohow kb remove {names[0]} (or delete {f})" if len(names) == 1 else f"delete {f}")
+    return f"to remove {'it' if len(files) == 1 else 'them'}: " + "; ".join(ways)
+
+
+def _asserted(path: Path) -> Graph:
+    """A layer file's own triples (empty when it does not parse: loading said why)."""
+    g = Graph()
+    try:
+        g.parse(str(path), format="turtle")
+    except Exception:
+        pass
+    return g
+
+
 # ------------------------------------------------------------------------------------------
 # the short YAML form
 # ------------------------------------------------------------------------------------------
@@ -188,22 +292,14 @@ _YAML_STRINGS = {"object": True, "class": False, "label": False, "description": 
 
 
 def _yaml_mapping(text: str) -> dict:
-    """Parse YAML text into a mapping; syntax errors name the line and column."""
-    import yaml
+    """Parse YAML text into a mapping (within the limits of :mod:`controller.documents`:
+    nesting, aliases, duplicate keys); syntax errors name the line and column."""
+    from controller.documents import parse_yaml
 
     try:
-        data = yaml.safe_load(text)
-    except yaml.MarkedYAMLError as e:
-        mark = e.problem_mark or e.context_mark
-        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
-        what = e.problem or e.context or "syntax error"
-        if e.context and e.problem:  # "while parsing a flow mapping", where it started
-            started = (f" started on line {e.context_mark.line + 1}"
-                       if e.context_mark and e.context_mark is not mark else "")
-            what += f" ({e.context}{started})"
-        raise ExtensionError([f"not valid YAML: {where}{what}"]) from None
-    except yaml.YAMLError as e:
-        raise ExtensionError([f"not valid YAML: {e}"]) from None
+        data = parse_yaml(text)
+    except DocumentError as e:
+        raise ExtensionError([e.problem]) from None
     if not isinstance(data, dict):
         raise ExtensionError(["not an object description: the YAML must be a mapping with the "
                               f"keys {', '.join([*_YAML_STRINGS, *_YAML_SECTIONS])}"])
@@ -213,14 +309,14 @@ def _yaml_mapping(text: str) -> dict:
 def _yaml_number(key: str, value: Any, zero_ok: bool, errors: list[str]) -> Optional[Decimal]:
     """``value`` as an exact decimal (the YAML's digits), or None after reporting why not."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        errors.append(f"{key}: must be a number, not {value!r}")
+        errors.append(f"{key}: must be a number, not {brief(value)}")
         return None
     if not math.isfinite(value):
-        errors.append(f"{key}: must be a finite number, not {value!r}")
+        errors.append(f"{key}: must be a finite number, not {brief(value)}")
         return None
     number = Decimal(repr(value)) if isinstance(value, float) else Decimal(value)
     if number < 0 or (number == 0 and not zero_ok):
-        errors.append(f"{key}: must be {'non-negative' if zero_ok else 'positive'}, not {value!r}")
+        errors.append(f"{key}: must be {'non-negative' if zero_ok else 'positive'}, not {brief(value)}")
         return None
     return number
 
@@ -232,7 +328,7 @@ def _read_yaml_spec(text: str) -> dict:
     spec: dict[str, Any] = {}
     for key in data:
         if key not in _YAML_STRINGS and key not in _YAML_SECTIONS:
-            errors.append(_unknown_key(str(key), [*_YAML_STRINGS, *_YAML_SECTIONS]))
+            errors.append(_unknown_key(_key_text(key), [*_YAML_STRINGS, *_YAML_SECTIONS]))
     for key, required in _YAML_STRINGS.items():
         if key not in data:
             if required:
@@ -240,7 +336,7 @@ def _read_yaml_spec(text: str) -> dict:
             continue
         value = data[key]
         if not isinstance(value, str) or not value.strip():
-            errors.append(f"{key}: must be a non-empty string, not {value!r}")
+            errors.append(f"{key}: must be a non-empty string, not {brief(value)}")
             continue
         spec[key] = value.strip()
     for section, keys in _YAML_SECTIONS.items():
@@ -249,12 +345,12 @@ def _read_yaml_spec(text: str) -> dict:
             continue
         block = data[section]
         if not isinstance(block, dict):
-            errors.append(f"{section}: must be a mapping of {', '.join(keys)}, not {block!r}")
+            errors.append(f"{section}: must be a mapping of {', '.join(keys)}, not {brief(block)}")
             continue
         spec[section] = {}
         for key in block:
             if key not in keys:
-                errors.append(_unknown_key(f"{section}.{key}", keys, prefix=f"{section}."))
+                errors.append(_unknown_key(f"{section}.{_key_text(key)}", keys, prefix=f"{section}."))
         for key, zero_ok in keys.items():
             if key not in block:
                 errors.append(f"{section}.{key}: missing")
@@ -265,19 +361,24 @@ def _read_yaml_spec(text: str) -> dict:
 
     name = spec.get("object")
     if name is not None and not _OBJECT_NAME.match(name):
-        errors.append(f"object: {name!r} is not a lower-case name (a-z, 0-9, _; starting with a letter)")
+        errors.append(f"object: {brief(name)} is not a lower-case name (a-z, 0-9, _; starting with a letter)")
     cls = spec.setdefault("class", "ChestOfDrawers")
     cls = spec["class"] = cls[3:] if cls.startswith("rh:") else cls
     if not _CLASS_NAME.match(cls):
-        errors.append(f"class: {cls!r} is not an rh: class name (CamelCase, like ChestOfDrawers)")
+        errors.append(f"class: {brief(cls)} is not an rh: class name (CamelCase, like ChestOfDrawers)")
     scene = spec.get("scene_name", name)
     if scene is not None and not _IDENTIFIER.match(scene):
-        errors.append(f"scene_name: {scene!r} is not an identifier (letters, digits, _)")
+        errors.append(f"scene_name: {brief(scene)} is not an identifier (letters, digits, _)")
     if errors:
         raise ExtensionError(errors)
     spec.setdefault("scene_name", name)
     spec.setdefault("label", name.replace("_", " "))
     return spec
+
+
+def _key_text(key: Any) -> str:
+    """A YAML key as written (a short string), else its shortened repr."""
+    return key if isinstance(key, str) and len(key) <= 60 else brief(key)
 
 
 def _unknown_key(key: str, known: Iterable[str], *, prefix: str = "") -> str:
@@ -834,11 +935,9 @@ def _to_turtle(path: Path) -> tuple[str, Graph]:
         raise ExtensionError([f"unsupported file type {path.suffix!r}: use .ttl (Turtle), "
                               ".owl/.rdf (RDF/XML) or .yaml/.yml (the short form)"], source=str(path))
     try:
-        text = path.read_bytes().decode("utf-8")
-    except OSError as e:
-        raise ExtensionError([f"cannot read: {e.strerror or e}"], source=str(path)) from None
-    except UnicodeDecodeError as e:
-        raise ExtensionError([f"not UTF-8 text: {e.reason} at byte {e.start}"], source=str(path)) from None
+        text = read_text(path)  # at most 4 MiB (controller.documents)
+    except DocumentError as e:
+        raise ExtensionError([e.problem], source=str(path)) from None
     if suffix in _YAML:
         text = yaml_to_turtle(text, source=str(path))
     elif suffix in _RDFXML:
@@ -873,9 +972,14 @@ def add_object(path: PathLike, *, layer_dir: Optional[PathLike] = None,
     ``cache_dir`` (HermiT's results) to :func:`ontology.kb.default_cache_dir`.
 
     The file is parsed, checked by :func:`check_object_graph` against the shipped files +
-    the layer, and reasoned over by HermiT together with them; only then is its Turtle
-    written to ``<layer_dir>/<object>.ttl`` (a temporary file in the same directory,
-    then ``os.replace``).  ``check(kb, objects)``, when given, is a last check on the
+    the layer, and reasoned over by HermiT together with them (from memory: nothing is
+    written for a rejected file); HermiT's facts about shipped terms must not change
+    (:mod:`ontology.shipped_facts`).  Only then is its Turtle written to
+    ``<layer_dir>/<object>.ttl`` (a temporary file in the same directory, then
+    ``os.replace``), under the layer's lock (:func:`layer_lock`); if another change of
+    the layer happened during the checks, they are done again under the lock, so that
+    two concurrent adds of one name (or of one scene name) cannot both be stored.
+    ``check(kb, objects)``, when given, is a last check on the
     reasoned knowledge base with the new objects (the command line makes sure the
     simulation can build them); the problems it returns reject the file too.  Raises
     :class:`ExtensionError` before anything is written (also for a layer path that is not
@@ -888,8 +992,28 @@ def add_object(path: PathLike, *, layer_dir: Optional[PathLike] = None,
     if problem:
         raise ExtensionError([problem], source=str(source))
     text, graph = _to_turtle(source)
+    # checked first without the lock (a rejected file does not even create the layer),
+    # then, if the layer changed meanwhile, again under it: the checks see what is written
+    seen = _layer_state(layer)
+    kb, names, target = _checked(source, text, graph, layer, cache_dir=cache_dir, check=check)
+    with layer_lock(layer):
+        if _layer_state(layer) != seen:
+            kb, names, target = _checked(source, text, graph, layer, cache_dir=cache_dir, check=check)
+        from .shipped_facts import record_verdict
+
+        record_verdict(kb)  # the layer's next load need not compare again
+        _write_atomically(target, text)
+    # the graph is the one HermiT just produced; only the file list changes
+    kb = dataclasses.replace(kb, paths=tuple([*SHIPPED_FILES, *layer_files(layer)]))
+    return AddResult(objects=names, path=target, kb=kb)
+
+
+def _checked(source: Path, text: str, graph: Graph, layer: Path, *, cache_dir,
+             check) -> tuple[KnowledgeBase, list[str], Path]:
+    """Every check of :func:`add_object` against the layer as it is now; returns the
+    reasoned knowledge base with the file, the new objects and the file to write."""
     existing = layer_files(layer)
-    base = KnowledgeBase.load([*SHIPPED_FILES, *existing], cache_dir=cache_dir)
+    base = load_layered(layer, cache_dir=cache_dir)  # LayerError for a hand-placed file
 
     errors = check_object_graph(graph, base)
     names = _object_names(graph, base)
@@ -900,29 +1024,73 @@ def add_object(path: PathLike, *, layer_dir: Optional[PathLike] = None,
     if errors:
         raise ExtensionError(errors, source=str(source))
 
-    with tempfile.TemporaryDirectory(prefix="robohow_kb_add_") as tmp:
-        candidate = Path(tmp) / target.name
-        candidate.write_text(text, encoding="utf-8")
-        try:
-            kb = KnowledgeBase.load([*SHIPPED_FILES, *existing, candidate], cache_dir=cache_dir)
-        except InconsistentKnowledgeBaseError as e:
-            causes = e.causes or [str(e).split(": ", 1)[-1]]
-            raise ExtensionError([f"HermiT finds the knowledge base inconsistent with this file: {c}"
-                                  for c in causes], source=str(source)) from None
-        except ReasonerUnavailableError:
-            raise  # not the file's fault
-        except KnowledgeBaseError as e:
-            raise ExtensionError([str(e).replace(str(candidate), str(source))],
-                                 source=str(source)) from None
-        if check is not None:
-            problems = check(kb, names)
-            if problems:
-                raise ExtensionError(problems, source=str(source))
+    candidate = Document(target, text.encode("utf-8"))  # reasoned over from memory
+    try:
+        kb = KnowledgeBase.load([*SHIPPED_FILES, *existing, candidate], cache_dir=cache_dir)
+    except InconsistentKnowledgeBaseError as e:
+        causes = e.causes or [str(e).split(": ", 1)[-1]]
+        raise ExtensionError([f"HermiT finds the knowledge base inconsistent with this file: {c}"
+                              for c in causes], source=str(source)) from None
+    except ReasonerUnavailableError:
+        raise  # not the file's fault
+    except KnowledgeBaseError as e:
+        raise ExtensionError([str(e).replace(str(target), str(source))],
+                             source=str(source)) from None
+    changes = _shipped_changes_of(kb, graph, cache_dir=cache_dir)
+    if changes:
+        raise ExtensionError(changes, source=str(source))
+    if check is not None:
+        problems = check(kb, names)
+        if problems:
+            raise ExtensionError(problems, source=str(source))
+    return kb, names, target
 
-    _write_atomically(target, text)
-    # the graph is the one HermiT just produced; only the file list changes
-    kb = dataclasses.replace(kb, paths=tuple([*SHIPPED_FILES, *layer_files(layer)]))
-    return AddResult(objects=names, path=target, kb=kb)
+
+LOCK_NAME = ".lock"
+
+
+@contextmanager
+def layer_lock(layer: Path) -> Iterator[None]:
+    """Hold the layer's exclusive lock (``fcntl.flock`` on ``<layer>/.lock``, created with
+    the layer directory): ``kb add`` and ``kb remove`` change the layer under it, so that
+    two concurrent changes are serialised and the second one's checks see the first.
+    The lock goes with the process that holds it, however it ends."""
+    import fcntl
+
+    layer.mkdir(parents=True, exist_ok=True)
+    fd = os.open(layer / LOCK_NAME, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o666)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)  # releases the lock
+
+
+def _layer_state(layer: Path) -> tuple[tuple[str, bytes], ...]:
+    """The layer's files with their contents' digests: equal states mean equal checks."""
+    import hashlib
+
+    out = []
+    for f in layer_files(layer):
+        try:
+            out.append((f.name, hashlib.sha256(f.read_bytes()).digest()))
+        except OSError:
+            out.append((f.name, b""))
+    return tuple(out)
+
+
+def _shipped_changes_of(kb: KnowledgeBase, graph: Graph, *, cache_dir) -> list[str]:
+    """What the new file would change of the shipped facts (``kb``: shipped + layer +
+    the file; the layer itself was checked), as the lines of an :class:`ExtensionError`."""
+    from .shipped_facts import describe_changes, shipped_changes
+
+    shipped = KnowledgeBase.load(list(SHIPPED_FILES), cache_dir=cache_dir)
+    changes = shipped_changes(shipped.graph, kb.graph, [graph])
+    if not changes:
+        return []
+    return describe_changes(changes) + [
+        "a layer file may add knowledge but not change what the knowledge base infers about "
+        "shipped individuals and classes (above: what HermiT would conclude with this file)"]
 
 
 def _layer_problem(layer: Path) -> Optional[str]:
@@ -971,8 +1139,19 @@ def remove_object(name: str, *, layer_dir: Optional[PathLike] = None,
     layer (a shipped one, or an unknown name), for a file that describes other objects
     too, and when the rest of the layer needs the file (another layer file uses a class or
     individual it declares: the remaining files must load and be consistent without it).
+    The checks and the deletion are done under the layer's lock (:func:`layer_lock`).
+    The file may be one that changes shipped facts (placed in the layer by hand): removing
+    it is how such a layer is repaired.
     """
     layer = Path(layer_dir) if layer_dir is not None else default_layer_dir()
+    if not layer.is_dir():
+        return _remove_checked(name, layer, cache_dir=cache_dir)  # refused: nothing to remove
+    with layer_lock(layer):
+        return _remove_checked(name, layer, cache_dir=cache_dir)
+
+
+def _remove_checked(name: str, layer: Path, *, cache_dir) -> Path:
+    """:func:`remove_object`'s checks and the deletion (under the layer's lock)."""
     iri = RH[name]
     files = layer_files(layer)
     owner, others = None, []

@@ -1,7 +1,9 @@
 """The ``robohow`` command line.
 
-Exit codes: 0 success, 1 the task ended in a failure state, 2 bad input, 3 an internal
-error (a bug: the traceback is printed).
+Exit codes: 0 success, 1 the task ended in a failure state (or, for ``kb query``, its
+time limit ran out), 2 bad input, 3 an internal error (a bug: the traceback is printed);
+130 / 143 a command stopped by SIGINT / SIGTERM (:func:`planner.console.interruptible`); a run
+stopped in its simulation writes what it recorded and exits 130.
 """
 from __future__ import annotations
 
@@ -12,7 +14,7 @@ import time
 from pathlib import Path
 
 from controller.language import ProgramError, json_schema, load_program
-from planner.console import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_OK, CommandError
+from planner.console import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_OK, CommandError, interruptible
 from planner.console import err as _err
 from planner.console import report_program_errors as _report
 
@@ -34,6 +36,7 @@ def cmd_schema(args) -> int:
     return EXIT_OK
 
 
+@interruptible
 def cmd_run(args) -> int:
     from planner import outputs
     from planner.kb_cli import open_reasoner
@@ -52,11 +55,9 @@ def cmd_run(args) -> int:
         return EXIT_BAD_INPUT
     cfg = RunConfig(robot=args.robot, object=plan.object, seed=args.seed, placement=args.placement, gui=args.gui,
                     video=args.video, solver=args.solver, max_sim_time=args.max_time)
-    try:
-        with outputs.interruptible():
-            result = simulate(plan.program, plan.platform, plan.models, cfg, kinds=plan.kinds,
-                              anchor_role=plan.anchor_role,
-                              progress=None if not args.quiet else (lambda m: None))
+    try:  # Ctrl-C or SIGTERM in the simulation ends the run where it is (interrupted)
+        result = simulate(plan.program, plan.platform, plan.models, cfg, kinds=plan.kinds,
+                          anchor_role=plan.anchor_role, progress=None if not args.quiet else (lambda m: None))
     except RunError as exc:
         _err(str(exc))
         return EXIT_BAD_INPUT
@@ -144,6 +145,21 @@ def _seed(text: str) -> int:
     return value
 
 
+def _positive(kind):
+    """An argparse type: a positive ``kind`` (int or float), finite."""
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a number: {text}") from None
+        if not (value > 0 and value != float("inf")):
+            raise argparse.ArgumentTypeError(f"must be positive, not {text}")
+        return value
+
+    parse.__name__ = kind.__name__
+    return parse
+
+
 def build_parser() -> argparse.ArgumentParser:
     from planner import kb_cli
 
@@ -208,9 +224,16 @@ def build_parser() -> argparse.ArgumentParser:
         kl = ksub.add_parser(what, parents=[kb_opt], help=f"list the {text}")
         kl.add_argument("--json", action="store_true", help="JSON output")
         kl.set_defaults(func=kb_cli.cmd_kb_list, what=what)
-    kq = ksub.add_parser("query", parents=[kb_opt], help="run a SPARQL query (prefix rh: predefined)")
+    kq = ksub.add_parser("query", parents=[kb_opt], help="run a read-only SPARQL query (prefix rh: predefined)",
+                         description="Run a SPARQL SELECT, ASK, CONSTRUCT or DESCRIBE query (the store is "
+                         "read-only: updates, SERVICE and FROM are refused) and print the rows as they come, "
+                         "at most --limit of them, for at most --timeout seconds (then exit 1).")
     kq.add_argument("sparql", help='e.g. "SELECT ?c WHERE { rh:panda rh:hasCapability ?c }"')
-    kq.add_argument("--json", action="store_true", help="JSON output")
+    kq.add_argument("--json", action="store_true", help="JSON output (an array of rows)")
+    kq.add_argument("--limit", type=_positive(int), default=1000, metavar="N",
+                    help="print at most N rows (default 1000; a cut is said on standard error)")
+    kq.add_argument("--timeout", type=_positive(float), default=10.0, metavar="S",
+                    help="stop after S seconds, exit 1 (default 10)")
     kq.set_defaults(func=kb_cli.cmd_kb_query)
     kadd = ksub.add_parser("add", parents=[kb_opt], help="add an object (Turtle/OWL, or YAML) to the user layer",
                            description="Check a new object model (required features, unit versors, known joint "

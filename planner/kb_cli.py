@@ -1,6 +1,9 @@
 """The knowledge-base commands of ``robohow``: ``kb``, ``actions``, ``feasible``, ``spec``,
 and the feasibility check and request for help of ``run``.
 
+Each command that may start HermiT ends on SIGINT / SIGTERM with one line and exit 130 /
+143 (:func:`planner.console.interruptible`); ``run`` handles its interrupts itself.
+
 Every command reads the shipped ontology plus the user layer (``--kb DIR``, else
 ``$ROBOHOW_KB``, else the user data directory; see :mod:`ontology.extension`).
 """
@@ -12,7 +15,7 @@ import sys
 from pathlib import Path
 from typing import Optional
 
-from planner.console import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, CommandError
+from planner.console import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, CommandError, interruptible
 from planner.console import err as _err
 from planner.console import err as _note  # progress and notes go to standard error too
 from planner.console import report_program_errors
@@ -28,12 +31,14 @@ def layer_dir(args) -> Path:
 
 
 def load_kb(args):
-    """The knowledge base: shipped ontology + user layer, reasoned (from the cache when it can)."""
-    from ontology.extension import layer_files
-    from ontology.kb import SHIPPED_FILES, KnowledgeBase, KnowledgeBaseError
+    """The knowledge base: shipped ontology + user layer, reasoned (from the cache when it
+    can); a layer file that changes shipped facts is bad input (exit 2) naming the file
+    and how to remove it."""
+    from ontology.extension import load_layered
+    from ontology.kb import KnowledgeBaseError
 
     try:
-        return KnowledgeBase.load(list(SHIPPED_FILES) + layer_files(layer_dir(args)), progress=_note)
+        return load_layered(layer_dir(args), progress=_note)
     except KnowledgeBaseError as exc:
         raise CommandError(str(exc)) from None
 
@@ -70,6 +75,7 @@ def _dump(data) -> None:
 # ------------------------------------------------------------------------------------------
 # robohow kb ...
 # ------------------------------------------------------------------------------------------
+@interruptible
 def cmd_kb_list(args) -> int:
     kb = load_kb(args)
     rows = _listing(kb, args.what)
@@ -160,22 +166,24 @@ def _object_layers(kb, shipped: set) -> dict[str, str]:
             layer_objects([p for p in kb.paths if p.resolve() not in shipped]).items()}
 
 
-def cmd_kb_query(args) -> int:
-    from ontology.kb import KnowledgeBaseError
+class QueryTimeout(BaseException):
+    """``kb query --timeout`` ran out (a BaseException: rdflib's expression evaluation
+    catches Exception)."""
 
+
+@interruptible
+def cmd_kb_query(args) -> int:
+    """Print the rows as they come, at most ``--limit`` (default 1000; the cut is said on
+    standard error), within ``--timeout`` seconds (default 10; then exit 1 with what was
+    printed so far).  The store is read-only: updates, SERVICE and FROM are refused."""
     import math
     from decimal import Decimal
 
     from rdflib import Literal, URIRef
 
-    from ontology.kb import RH
+    from ontology.kb import RH, KnowledgeBaseError
 
     kb = load_kb(args)
-    try:
-        rows = kb.sparql(args.sparql)
-        header = kb.sparql_variables(args.sparql)
-    except KnowledgeBaseError as exc:
-        raise CommandError(str(exc)) from None
 
     def value(v):
         """rh: IRIs by name, literals as JSON values, unbound as null."""
@@ -192,22 +200,88 @@ def cmd_kb_query(args) -> int:
             return py if isinstance(py, (bool, int, float, str)) else str(v)
         return str(v)
 
-    if args.json:
-        table = [[value(v) for v in row] for row in rows]
-        _dump([dict(zip(header, r)) for r in table] if header else table)
-        return EXIT_OK
-
     def text(v) -> str:
         v = value(v)
         return "" if v is None else ("true" if v is True else "false" if v is False else str(v))
 
-    if header:
-        print("\t".join(header))
-    for row in rows:
-        print("\t".join(text(v) for v in row))
+    printed, cut = 0, False
+    try:
+        with _time_limit(args.timeout) as limit:
+            kind, header, rows = kb.sparql_stream(args.sparql)
+            if args.json:
+                print("[", end="")
+            elif header:
+                print("\t".join(header), flush=True)
+            for row in rows:
+                if printed == args.limit:
+                    cut = True
+                    break
+                if args.json:
+                    item = dict(zip(header, map(value, row))) if header else [value(v) for v in row]
+                    print(("\n  " if printed == 0 else ",\n  ") + json.dumps(item, ensure_ascii=False),
+                          end="", flush=True)
+                else:
+                    print("\t".join(text(v) for v in row), flush=True)
+                printed += 1
+                limit.check()
+    except KnowledgeBaseError as exc:
+        _close_json(args, printed)
+        raise CommandError(str(exc)) from None
+    except QueryTimeout:
+        _close_json(args, printed)
+        _err(f"kb query: stopped after {args.timeout:g} s (--timeout), {printed} "
+             f"row{'s' if printed != 1 else ''} printed")
+        return EXIT_FAILED
+    _close_json(args, printed)
+    if cut:
+        _note(f"kb query: the first {args.limit} rows only; more were cut (--limit N for more)")
     return EXIT_OK
 
 
+def _close_json(args, printed: int) -> None:
+    if args.json:
+        print("\n]" if printed else "]", flush=True)
+
+
+class _time_limit:
+    """Raise :class:`QueryTimeout` after ``seconds``: in the main thread by SIGALRM, also
+    while rdflib evaluates a query that yields no row for a long time (ORDER BY over a
+    cross product); elsewhere :meth:`check`, called between rows, does it."""
+
+    def __init__(self, seconds: float):
+        import time
+
+        self.seconds = seconds
+        self.deadline = time.monotonic() + seconds
+        self.previous = None
+
+    def check(self) -> None:
+        import time
+
+        if self.previous is None and time.monotonic() > self.deadline:
+            raise QueryTimeout()
+
+    def __enter__(self) -> "_time_limit":
+        import signal
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            def expire(signum, frame):
+                raise QueryTimeout()
+
+            self.previous = signal.signal(signal.SIGALRM, expire)
+            signal.setitimer(signal.ITIMER_REAL, self.seconds)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        import signal
+
+        if self.previous is not None:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            signal.signal(signal.SIGALRM, self.previous)
+
+
+@interruptible
 def cmd_kb_add(args) -> int:
     from knowledge.reasoner import Reasoner
     from ontology.extension import ExtensionError, add_object
@@ -254,6 +328,7 @@ def _print_what_is_feasible(reasoner, objects: list[str]) -> None:
                     print(f"    - {line}")
 
 
+@interruptible
 def cmd_kb_remove(args) -> int:
     from ontology.extension import ExtensionError, remove_object
     from ontology.kb import KnowledgeBaseError
@@ -291,6 +366,7 @@ def _buildable(kb, objects: list[str]) -> list[str]:
 # ------------------------------------------------------------------------------------------
 # robohow actions / feasible / spec
 # ------------------------------------------------------------------------------------------
+@interruptible
 def cmd_actions(args) -> int:
     from ontology.kb import KnowledgeBaseError
 
@@ -336,6 +412,7 @@ def _chain(chain) -> str:
     return render_chain(chain)
 
 
+@interruptible
 def cmd_feasible(args) -> int:
     reasoner = open_reasoner(args)
     _names(reasoner, args, allow_all=True)
@@ -361,6 +438,7 @@ def cmd_feasible(args) -> int:
     return EXIT_OK if f.feasible else EXIT_FAILED
 
 
+@interruptible
 def cmd_spec(args) -> int:
     from controller.language import ProgramError, program_from_data
 

@@ -6,15 +6,13 @@ so that a mistyped ``--out`` never clears somebody's files.
 """
 from __future__ import annotations
 
-import contextlib
 import csv
 import json
 import math
 import os
 import shutil
-import signal
 from pathlib import Path
-from typing import Iterator, Optional
+from typing import Optional
 
 import numpy as np
 
@@ -57,26 +55,6 @@ def prepare(out: Path, *, overwrite: bool) -> None:
             else:
                 entry.unlink()
     out.mkdir(parents=True, exist_ok=True)
-
-
-@contextlib.contextmanager
-def interruptible() -> Iterator[None]:
-    """SIGTERM ends a run like Ctrl-C does (planner.runner.Interrupted): the run stops where
-    it is and what it recorded is written."""
-    from planner.runner import Interrupted
-
-    def stop(signum, frame):
-        raise Interrupted()
-
-    try:
-        previous = signal.signal(signal.SIGTERM, stop)
-    except ValueError:  # not the main thread: no handler can be set
-        yield
-        return
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
 
 
 def write_summary(path: Path, summary: dict) -> None:

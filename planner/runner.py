@@ -32,21 +32,18 @@ from controller.controller import StepResult, TaskController
 from controller.forces import LowPass
 from controller.kinematics import FrameAlias, KinematicsError, RobotKinematics
 from controller.language import Program, ProgramError
+from planner.console import Terminated
 from planner.sensing import Sensing, SceneTruth
 from planner.state_machine import StateMachine
 
 __all__ = ["RunError", "RunConfig", "RunResult", "Recorder", "LoopState", "run_loop", "simulate",
-           "run_program", "MAX_SIM_TIME", "Interrupted"]
+           "run_program", "MAX_SIM_TIME"]
 
 MAX_SIM_TIME = 1800.0  #: s, the cap of a run's simulated-time budget
 
 
 class RunError(ValueError):
     """Bad input for a run (unknown robot or object, program that cannot run here)."""
-
-
-class Interrupted(Exception):
-    """Raised by a signal handler to end a run where it is (Ctrl-C, SIGTERM)."""
 
 
 @dataclass
@@ -220,7 +217,7 @@ def run_loop(program: Program, platform, scene, sensing: Sensing, recorders: Seq
             world.step(physics_per_control)
             t += dt
             control_step += 1
-    except (KeyboardInterrupt, Interrupted):
+    except (KeyboardInterrupt, Terminated):  # Ctrl-C, SIGTERM: stop here, keep what was recorded
         interrupted = True
         say(f"[{t:6.2f}s] interrupted in {machine.state}")
     if not machine.finished and not interrupted:  # the time budget is spent: a failure
