@@ -288,29 +288,49 @@ class Reasoner:
 
     # ----------------------------------------------------------------- questions
     def feasibility(self, task: str, *, robot: str, obj: Optional[str] = None,
-                    placement: str = "near") -> Feasibility:
+                    placement: str = "near", part: Optional[str] = None) -> Feasibility:
         """Can ``robot`` do ``task`` on ``obj`` (default: the task's default object) placed
-        ``near`` (in its reach) or ``far`` (it must go there first)?"""
+        ``near`` (in its reach) or ``far`` (it must go there first), acting on its ``part``
+        (default: the object's rh:defaultPart, a chest's target drawer)?"""
         task, obj = self._task_object(task, obj)
         self._check(robot, self._robots, "robot")
-        placement = self._placement(placement)
-        data = self._json(f"robohow:feasibility_json({_atom(task)}, {_atom(obj)}, {_atom(robot)}, "
-                          f"{_atom(placement)}, J)")
+        options = self._options(obj or self.default_object(task), placement, part)
+        data = self._json(f"robohow:feasibility_json({_atom(task)}, {_atom(obj)}, {_atom(robot)}, {options}, J)")
         return Feasibility.from_json(data)
 
-    def matrix(self, task: str, *, obj: Optional[str] = None, placement: str = "near") -> list[Feasibility]:
+    def matrix(self, task: str, *, obj: Optional[str] = None, placement: str = "near",
+               part: Optional[str] = None) -> list[Feasibility]:
         """:meth:`feasibility` for every robot of the knowledge base, by name."""
         task, obj = self._task_object(task, obj)
-        placement = self._placement(placement)
-        data = self._json(f"robohow:matrix_json({_atom(task)}, {_atom(obj)}, {_atom(placement)}, J)")
+        options = self._options(obj or self.default_object(task), placement, part)
+        data = self._json(f"robohow:matrix_json({_atom(task)}, {_atom(obj)}, {options}, J)")
         return [Feasibility.from_json(d) for d in data]
 
-    def actions(self, task: str, *, obj: Optional[str] = None, placement: str = "near") -> dict:
+    def actions(self, task: str, *, obj: Optional[str] = None, placement: str = "near",
+                part: Optional[str] = None) -> dict:
         """The ordered primitive actions of ``task`` for ``obj``: for each, its name, the
         KB action, the capabilities and roles it requires and the object features bound."""
         task, obj = self._task_object(task, obj)
+        options = self._options(obj or self.default_object(task), placement, part)
+        return self._json(f"robohow:actions_json({_atom(task)}, {_atom(obj)}, {options}, J)")
+
+    def parts(self, obj: str) -> list[str]:
+        """The parts of ``obj`` that own features (rh:ofPart): what ``part`` may name."""
+        self._check(obj, self._objects, "object")
+        rows = self.kb.sparql("SELECT DISTINCT ?p WHERE { ?o rh:hasFeature ?f . ?f rh:ofPart ?p }", o=obj)
+        return sorted(self.kb.name(r[0]) for r in rows)
+
+    def _options(self, obj: str, placement: str, part: Optional[str]) -> str:
+        """The rules' options list: ``[placement(P), part(X)]``."""
         placement = self._placement(placement)
-        return self._json(f"robohow:actions_json({_atom(task)}, {_atom(obj)}, {_atom(placement)}, J)")
+        items = [f"placement({_atom(placement)})"]
+        if part is not None:
+            known = self.parts(obj)
+            if part not in known:
+                raise UnknownNameError(f"{obj} has no part {part!r} with features of its own "
+                                       f"(its parts: {', '.join(known) or 'none: it has one'})")
+            items.append(f"part({_atom(part)})")
+        return "[" + ", ".join(items) + "]"
 
     def placements(self) -> list[str]:
         """The placements the knowledge base knows (near, far)."""
@@ -320,7 +340,7 @@ class Reasoner:
         return self._check(placement, set(self.placements()), "placement")
 
     def spec(self, task: str, *, robot: str, obj: Optional[str] = None, check: bool = True,
-             action: Optional[str] = None, placement: str = "near") -> dict:
+             action: Optional[str] = None, placement: str = "near", part: Optional[str] = None) -> dict:
         """The program of ``task`` bound to ``obj`` for ``robot``; with ``action`` (one of
         :meth:`actions`' names), the program of that action alone (one state).
 
@@ -330,18 +350,18 @@ class Reasoner:
         every task (:meth:`with_platform`).
         """
         if check:
-            verdict = self.feasibility(task, robot=robot, obj=obj, placement=placement)
+            verdict = self.feasibility(task, robot=robot, obj=obj, placement=placement, part=part)
             if not verdict.feasible:
                 raise InfeasibleTaskError(verdict)
         else:
             self._check(robot, self._robots, "robot")
         task, obj = self._task_object(task, obj)
-        placement = self._placement(placement)
+        options = self._options(obj or self.default_object(task), placement, part)
         if action is not None:
             names = [a["name"] for a in self.actions(task, obj=obj or None, placement=placement)["actions"]]
             self._check(action, set(names), f"action of {task}")
         program = self._json(f"robohow:spec_json({_atom(task)}, {_atom(obj)}, {_atom(action or '')}, "
-                             f"{_atom(placement)}, J)")
+                             f"{options}, J)")
         return self.with_platform(program, robot=robot)
 
     def platform_fragment(self, robot: str) -> dict:

@@ -32,14 +32,15 @@
             action_verdict/5,          % +Task, +Object, +Robot, -Name, -Missing
             feasible/4,                % +Task, +Object, +Robot, -Verdict
             feasibility_json/4,        % +Task, +Object, +Robot, -JSONString
-            feasibility_json/5,        % +Task, +Object, +Robot, +Placement, -JSONString
+            feasibility_json/5,        % +Task, +Object, +Robot, +Options, -JSONString
             matrix_json/3,             % +Task, +Object, -JSONString (every robot)
-            matrix_json/4,             % +Task, +Object, +Placement, -JSONString
+            matrix_json/4,             % +Task, +Object, +Options, -JSONString
             actions_json/3,            % +Task, +Object, -JSONString
-            actions_json/4,            % +Task, +Object, +Placement, -JSONString
+            actions_json/4,            % +Task, +Object, +Options, -JSONString
             spec_json/3,               % +Task, +Object, -JSONString
             spec_json/4,               % +Task, +Object, +Action ('' for all), -JSONString
-            spec_json/5,               % +Task, +Object, +Action, +Placement, -JSONString
+            spec_json/5,               % +Task, +Object, +Action, +Options, -JSONString
+                                       % Options: [placement(far), part(Name)] (any of them)
             platform_spec_json/2,      % +Robot, -JSONString
             program_feasibility_json/3 % +Robot, +LanguageNames, -JSONString
           ]).
@@ -206,8 +207,33 @@ bound_objects(T, O, [O|Others]) :-
 
 feature_playing(Objects, Role, F) :-
     % from the role (few features play it), in the order of Objects: the object acted on first
-    findall(O-F0, ( triple(F0, rh:hasRole, Role), triple(O, rh:hasFeature, F0), memberchk(O, Objects) ), Found),
+    findall(O-F0, ( triple(F0, rh:hasRole, Role), triple(O, rh:hasFeature, F0), memberchk(O, Objects),
+                    part_feature(O, F0) ), Found),
     member(O, Objects), member(O-F, Found).
+
+%!  selected_part(+Object, -Part) is det.
+%   The part of an object whose features the roles bind (a chest with several drawers): the
+%   part named for the query (with_options/2, part(Name)), else the object's rh:defaultPart,
+%   else none.  A feature with rh:ofPart plays its role for that part only; one without, for
+%   the object whatever part is selected.  (The selection is a global of the query, set and
+%   reset around it: the tables below never depend on it.)
+selected_part(O, P) :-
+    (   nb_current(robohow_part, X), X \== none, triple(O, rh:hasPart, X) -> P = X
+    ;   triple(O, rh:defaultPart, D) -> P = D
+    ;   P = none
+    ).
+
+part_feature(O, F) :-
+    (   triple(F, rh:ofPart, FP) -> selected_part(O, FP) ; true ).
+
+%!  with_options(+Options, :Goal) is semidet.
+%   Goal with the query's part selected (Options: part(Name)).
+with_options(Options, Goal) :-
+    (   memberchk(part(PN), Options), PN \== '' -> iri(PN, P) ; P = none ),
+    setup_call_cleanup(nb_setval(robohow_part, P), Goal, nb_setval(robohow_part, none)).
+
+option_activity(T, Options, Act) :-
+    (   memberchk(placement(PN), Options) -> activity(T, PN, Act) ; Act = T ).
 
 %!  role_path(+X, +Role, -Path) is nondet.
 %   Path of used things from X to a primitive spec that binds Role (entering only what
@@ -258,12 +284,13 @@ lacking_requirement(X, R, C) :- requires(X, C), \+ has_capability(R, C).
 
 %   the feature roles an action needs bound, and the roles some feature of the objects
 %   plays: both follow from the knowledge base alone
-:- table feature_role_of/2, roles_played/2.
+:- table feature_role_of/2.
 feature_role_of(A, Role) :-
     triple(A, rh:requiresRole, Role), triple(Role, rdf:type, rh:'FeatureRole').
 
-roles_played(Objects, Roles) :-
-    findall(Role, ( member(O, Objects), triple(O, rh:hasFeature, F), triple(F, rh:hasRole, Role) ), Rs),
+roles_played(Objects, Roles) :-  % (not tabled: it depends on the selected part)
+    findall(Role, ( member(O, Objects), triple(O, rh:hasFeature, F), triple(F, rh:hasRole, Role),
+                    part_feature(O, F) ), Rs),
     sort(Rs, Roles).
 
 %!  unexplained(+O, +R, +A, +Lacking, +Unbound, +Chains, -More) is det.
@@ -375,9 +402,9 @@ args_iris(TaskN, ObjN, T, O) :-
 
 feasibility_json(TaskN, ObjN, RobotN, JSON) :- feasibility_json(TaskN, ObjN, RobotN, '', JSON).
 
-feasibility_json(TaskN, ObjN, RobotN, PlacementN, JSON) :-
-    args_iris(TaskN, ObjN, T, O), iri(RobotN, R), activity(T, PlacementN, Act),
-    verdict_json(Act, O, R, J),
+feasibility_json(TaskN, ObjN, RobotN, Options, JSON) :-
+    args_iris(TaskN, ObjN, T, O), iri(RobotN, R), option_activity(T, Options, Act),
+    with_options(Options, verdict_json(Act, O, R, J)),
     to_json(J, JSON).
 
 verdict_json(Act, O, R, json([task=TN, object=ON, robot=RN, feasible = @(F),
@@ -447,23 +474,24 @@ kind_of(rh:'Activity', activity).
 
 matrix_json(TaskN, ObjN, JSON) :- matrix_json(TaskN, ObjN, '', JSON).
 
-matrix_json(TaskN, ObjN, PlacementN, JSON) :-
-    args_iris(TaskN, ObjN, T, O), activity(T, PlacementN, Act),
+matrix_json(TaskN, ObjN, Options, JSON) :-
+    args_iris(TaskN, ObjN, T, O), option_activity(T, Options, Act),
     findall(R, ( named(robot, RN), iri(RN, R) ), Rs0), sort(Rs0, Rs),
-    maplist(verdict_json(Act, O), Rs, Vs),
+    with_options(Options, maplist(verdict_json(Act, O), Rs, Vs)),
     to_json(Vs, JSON).
 
 actions_json(TaskN, ObjN, JSON) :- actions_json(TaskN, ObjN, '', JSON).
 
-actions_json(TaskN, ObjN, PlacementN, JSON) :-
-    args_iris(TaskN, ObjN, T, O), activity(T, PlacementN, Act),
+actions_json(TaskN, ObjN, Options, JSON) :-
+    args_iris(TaskN, ObjN, T, O), option_activity(T, Options, Act),
     name_of(T, TN), name_of(O, ON),
-    findall(json([name=N, action=AN, requires=Caps, roles=Roles, bound=Bound]),
-            ( primitive_action(Act, N, A), name_of(A, AN),
-              findall(CN, ( requires(A, C), name_of(C, CN) ), Caps0), sort(Caps0, Caps),
-              findall(RoN, ( triple(A, rh:requiresRole, Ro), name_of(Ro, RoN) ), Ro0), sort(Ro0, Roles),
-              action_bindings(T, O, A, Bound) ),
-            Actions),
+    with_options(Options,
+        findall(json([name=N, action=AN, requires=Caps, roles=Roles, bound=Bound]),
+                ( primitive_action(Act, N, A), name_of(A, AN),
+                  findall(CN, ( requires(A, C), name_of(C, CN) ), Caps0), sort(Caps0, Caps),
+                  findall(RoN, ( triple(A, rh:requiresRole, Ro), name_of(Ro, RoN) ), Ro0), sort(Ro0, Roles),
+                  action_bindings(T, O, A, Bound) ),
+                Actions)),
     to_json(json([task=TN, object=ON, actions=Actions]), JSON).
 
 action_bindings(T, O, A, Bound) :-
@@ -687,13 +715,13 @@ spec_json(TaskN, ObjN, JSON) :- spec_json(TaskN, ObjN, '', JSON).
 
 spec_json(TaskN, ObjN, Only, JSON) :- spec_json(TaskN, ObjN, Only, '', JSON).
 
-spec_json(TaskN, ObjN, Only, PlacementN, JSON) :-
-    args_iris(TaskN, ObjN, T, O), activity(T, PlacementN, Act),
+spec_json(TaskN, ObjN, Only, Options, JSON) :-
+    args_iris(TaskN, ObjN, T, O), option_activity(T, Options, Act),
     (   Only \== '', \+ primitive_action(Act, Only, _)
     ->  throw(error(robohow_unknown_action(TaskN, Only), _))
     ;   true
     ),
-    (   spec_program(Act, O, Only, P) -> true
+    (   with_options(Options, spec_program(Act, O, Only, P)) -> true
     ;   throw(error(robohow_cannot_bind(TaskN, ObjN),
                     context(spec_json/3, 'a template role has no feature of the object, or a template is incomplete')))
     ),

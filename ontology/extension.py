@@ -27,15 +27,15 @@ the layer directory exactly as it was (it is not even created).
 
 The short YAML form
 -------------------
-A chest-of-drawers-like object (a carcass with one top drawer on a prismatic joint and a
-bar handle on standoffs, as ``sim/chest.py`` builds it) in a few lines; all lengths in m,
-masses in kg, forces in N::
+Furniture in a few lines (:mod:`ontology.furniture` writes its links with their geometry,
+joints and features); all lengths in m, masses in kg, forces in N, angles in rad::
 
     object: bedside_cabinet          # KB name (lower case); IRIs are rh:<object>_body, ...
-    class: ChestOfDrawers            # optional (default ChestOfDrawers): an rh: subclass of rh:Object
+    class: ChestOfDrawers            # optional (default ChestOfDrawers, Cabinet with a door)
     label: bedside cabinet           # optional (default: the name with spaces)
     description: A small cabinet...  # optional
     scene_name: cabinet              # optional (default: object): frame prefix, cabinet/handle
+    support_height: 0.40             # optional: it stands on a stand this high (default: the floor)
     body:   {width: 0.45, depth: 0.35, height: 0.55, wall_thickness: 0.018}
     drawer: {height: 0.12, clearance: 0.004, mass: 1.2, travel: 0.25, resistance: 5.0}
     handle: {length: 0.12, thickness: 0.02, standoff: 0.045, friction: 1.0}
@@ -44,14 +44,24 @@ masses in kg, forces in N::
 ``drawer``: front panel height, gap to the opening, mass (handle included), maximum
 opening (the joint's upper limit) and resistance (friction force of the slide).
 ``handle``: bar length, side of its square section, free gap behind it (fingers go
-there) and friction coefficient.  Every key of ``body``, ``drawer`` and ``handle`` is
-required; unknown keys, missing keys and wrong types are errors naming the key
-(``drawer.travel: missing``).
+there), friction coefficient, and optionally ``offset``, its distance from the front's
+centre along y (an off-centre handle).  Several drawers, top to bottom, each with its own
+handle, and the one tasks act on (its features are the chest's rh:defaultPart's)::
 
-:func:`yaml_to_turtle` writes the links (body, drawer, handle, handle_rest), the joints
-with their origins derived from the dimensions exactly as :class:`sim.chest.ChestModel`
-derives them, and the six features of the shipped chest (HandlePoint, HandleAxis,
-HandleNormal, HandleRestPoint, OpeningAxis, FrontPlane).
+    drawers:
+      - {name: top, height: 0.14, clearance: 0.004, mass: 1.5, travel: 0.25, resistance: 6.0,
+         handle: {length: 0.14, thickness: 0.02, standoff: 0.045, friction: 1.0}}
+      - {name: middle, ...}
+    target: middle
+
+A cupboard with a door on a vertical hinge at its left or right edge (as one faces it)
+and a vertical bar handle ``offset`` from the free edge, ``height`` above the door's bottom::
+
+    door: {hinge: left, thickness: 0.018, mass: 1.5, travel: 1.9, resistance: 0.3,
+           handle: {length: 0.12, thickness: 0.02, standoff: 0.04, friction: 1.0, offset: 0.05}}
+
+Unknown keys, missing keys and wrong types are errors naming the key
+(``drawer.travel: missing``), and so are drawers that do not fit in the body.
 """
 from __future__ import annotations
 
@@ -64,14 +74,13 @@ import tempfile
 from collections import defaultdict
 from contextlib import contextmanager
 from dataclasses import dataclass
-from decimal import Decimal
 from pathlib import Path
-from typing import Any, Callable, Iterable, Iterator, Optional, Sequence
+from typing import Callable, Iterable, Iterator, Optional, Sequence
 
 from rdflib import OWL, RDF, RDFS, XSD, Graph, Literal, URIRef
 from rdflib.term import Node
 
-from controller.documents import DocumentError, brief, read_text
+from controller.documents import DocumentError, read_text
 
 from .kb import (
     NUMERIC_DATATYPES,
@@ -101,7 +110,6 @@ __all__ = [
     "yaml_to_turtle",
 ]
 
-HALF_PI = "1.5707963267948966"  # pi/2 as written in objects.ttl (the handle frames' roll)
 UNIT_TOLERANCE = 1e-6           # |norm - 1| allowed for unit vectors
 RESERVED_SCENE_NAMES = ("robot", "world")  # frame prefixes the task language already uses
 
@@ -280,17 +288,6 @@ def _asserted(path: Path) -> Graph:
 # ------------------------------------------------------------------------------------------
 # the short YAML form
 # ------------------------------------------------------------------------------------------
-# section -> key -> whether 0 is allowed (else the number must be positive)
-_YAML_SECTIONS: dict[str, dict[str, bool]] = {
-    "body": {"width": False, "depth": False, "height": False, "wall_thickness": False},
-    "drawer": {"height": False, "clearance": True, "mass": False, "travel": False,
-               "resistance": True},
-    "handle": {"length": False, "thickness": False, "standoff": False, "friction": True},
-}
-_YAML_STRINGS = {"object": True, "class": False, "label": False, "description": False,
-                 "scene_name": False}  # key -> required
-
-
 def _yaml_mapping(text: str) -> dict:
     """Parse YAML text into a mapping (within the limits of :mod:`controller.documents`:
     nesting, aliases, duplicate keys); syntax errors name the line and column."""
@@ -301,214 +298,29 @@ def _yaml_mapping(text: str) -> dict:
     except DocumentError as e:
         raise ExtensionError([e.problem]) from None
     if not isinstance(data, dict):
+        from .furniture import TOP_KEYS
+
         raise ExtensionError(["not an object description: the YAML must be a mapping with the "
-                              f"keys {', '.join([*_YAML_STRINGS, *_YAML_SECTIONS])}"])
+                              f"keys {', '.join(TOP_KEYS)}"])
     return data
 
 
-def _yaml_number(key: str, value: Any, zero_ok: bool, errors: list[str]) -> Optional[Decimal]:
-    """``value`` as an exact decimal (the YAML's digits), or None after reporting why not."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        errors.append(f"{key}: must be a number, not {brief(value)}")
-        return None
-    if not math.isfinite(value):
-        errors.append(f"{key}: must be a finite number, not {brief(value)}")
-        return None
-    number = Decimal(repr(value)) if isinstance(value, float) else Decimal(value)
-    if number < 0 or (number == 0 and not zero_ok):
-        errors.append(f"{key}: must be {'non-negative' if zero_ok else 'positive'}, not {brief(value)}")
-        return None
-    return number
-
-
-def _read_yaml_spec(text: str) -> dict:
-    """Validate the YAML description; return ``{key: str, section: {key: Decimal}}``."""
-    data = _yaml_mapping(text)
-    errors: list[str] = []
-    spec: dict[str, Any] = {}
-    for key in data:
-        if key not in _YAML_STRINGS and key not in _YAML_SECTIONS:
-            errors.append(_unknown_key(_key_text(key), [*_YAML_STRINGS, *_YAML_SECTIONS]))
-    for key, required in _YAML_STRINGS.items():
-        if key not in data:
-            if required:
-                errors.append(f"{key}: missing")
-            continue
-        value = data[key]
-        if not isinstance(value, str) or not value.strip():
-            errors.append(f"{key}: must be a non-empty string, not {brief(value)}")
-            continue
-        spec[key] = value.strip()
-    for section, keys in _YAML_SECTIONS.items():
-        if section not in data:
-            errors.append(f"{section}: missing (keys: {', '.join(keys)})")
-            continue
-        block = data[section]
-        if not isinstance(block, dict):
-            errors.append(f"{section}: must be a mapping of {', '.join(keys)}, not {brief(block)}")
-            continue
-        spec[section] = {}
-        for key in block:
-            if key not in keys:
-                errors.append(_unknown_key(f"{section}.{_key_text(key)}", keys, prefix=f"{section}."))
-        for key, zero_ok in keys.items():
-            if key not in block:
-                errors.append(f"{section}.{key}: missing")
-                continue
-            number = _yaml_number(f"{section}.{key}", block[key], zero_ok, errors)
-            if number is not None:
-                spec[section][key] = number
-
-    name = spec.get("object")
-    if name is not None and not _OBJECT_NAME.match(name):
-        errors.append(f"object: {brief(name)} is not a lower-case name (a-z, 0-9, _; starting with a letter)")
-    cls = spec.setdefault("class", "ChestOfDrawers")
-    cls = spec["class"] = cls[3:] if cls.startswith("rh:") else cls
-    if not _CLASS_NAME.match(cls):
-        errors.append(f"class: {brief(cls)} is not an rh: class name (CamelCase, like ChestOfDrawers)")
-    scene = spec.get("scene_name", name)
-    if scene is not None and not _IDENTIFIER.match(scene):
-        errors.append(f"scene_name: {brief(scene)} is not an identifier (letters, digits, _)")
-    if errors:
-        raise ExtensionError(errors)
-    spec.setdefault("scene_name", name)
-    spec.setdefault("label", name.replace("_", " "))
-    return spec
-
-
-def _key_text(key: Any) -> str:
-    """A YAML key as written (a short string), else its shortened repr."""
-    return key if isinstance(key, str) and len(key) <= 60 else brief(key)
-
-
-def _unknown_key(key: str, known: Iterable[str], *, prefix: str = "") -> str:
-    known = list(known)
-    close = difflib.get_close_matches(key[len(prefix):], known, n=1)
-    hint = f"; did you mean {prefix}{close[0]}?" if close else ""
-    return f"{key}: unknown key (known: {', '.join(prefix + k for k in known)}){hint}"
-
-
-def _dec(x: Decimal) -> str:
-    """A Turtle xsd:decimal literal: always with a decimal point, never an exponent."""
-    s = format(x, "f")
-    return s if "." in s else s + ".0"
-
-
-def _text(s: str) -> str:
-    return Literal(s).n3()
-
-
 def yaml_to_turtle(text: str, *, source: str) -> str:
-    """Turn the short YAML description of a chest of drawers into complete OWL Turtle.
-
-    ``source`` names the file in the header comment and in errors.  The joint origins are
-    derived from the dimensions as :class:`sim.chest.ChestModel` derives them, in exact
-    decimal arithmetic on the YAML's digits (so ``0.36 - 0.018 - 0.004 - 0.07`` is written
-    ``0.268``):
-
-    * drawer joint (prismatic along body x, limits [0, travel]):
-      ``(depth/2, 0, height - wall - clearance - drawer height/2)``;
-    * handle joint (fixed, in the drawer): ``x = standoff + thickness/2``, roll ``-pi/2``
-      (handle frame convention: z along the bar, x out of the drawer front);
-    * handle_rest joint (fixed, in the body): the handle joint's pose with the drawer closed.
-
-    Raises :class:`ExtensionError` listing every problem of the YAML.
+    """Turn the short YAML description of a piece of furniture (a chest of drawers, a
+    cupboard with a hinged door: :func:`ontology.furniture.read_short_form`) into complete
+    OWL Turtle with its geometry, joints and features (:mod:`ontology.furniture`), in exact
+    decimal arithmetic on the YAML's digits (``0.36 - 0.018 - 0.004 - 0.07`` is written
+    ``0.268``).  ``source`` names the file in the header comment and in errors.  Raises
+    :class:`ExtensionError` listing every problem of the YAML, each naming its key.
     """
+    from .furniture import ShortFormError, short_form_turtle
+
     try:
-        spec = _read_yaml_spec(text)
+        return short_form_turtle(_yaml_mapping(text), source=source)
     except ExtensionError as e:
         raise ExtensionError(e.errors, source=source) from None
-    return _chest_turtle(spec, source=source)
-
-
-def _chest_turtle(spec: dict, *, source: str) -> str:
-    o, b, d, h = spec["object"], spec["body"], spec["drawer"], spec["handle"]
-    two = Decimal(2)
-    front_x = b["depth"] / two
-    drawer_z = b["height"] - b["wall_thickness"] - d["clearance"] - d["height"] / two
-    handle_x = h["standoff"] + h["thickness"] / two
-    rest_x = front_x + handle_x
-    description = spec.get("description")
-    origin = " ".join(str(source).split())  # one line, whatever the path holds
-    v = {k: _dec(x) for k, x in {
-        "width": b["width"], "depth": b["depth"], "height": b["height"], "wall": b["wall_thickness"],
-        "dh": d["height"], "gap": d["clearance"], "mass": d["mass"], "travel": d["travel"],
-        "resistance": d["resistance"], "hl": h["length"], "ht": h["thickness"],
-        "hs": h["standoff"], "hf": h["friction"], "front_x": front_x, "drawer_z": drawer_z,
-        "handle_x": handle_x, "rest_x": rest_x}.items()}
-    desc_line = f"    rh:description {_text(description)} ;\n" if description else ""
-    return f"""\
-# {o}: generated by `robohow kb add` (ontology/extension.py) from {origin}
-@prefix rh:   <https://robohow.invalid/ontology#> .
-@prefix owl:  <http://www.w3.org/2002/07/owl#> .
-@prefix rdfs: <http://www.w3.org/2000/01/rdf-schema#> .
-@prefix xsd:  <http://www.w3.org/2001/XMLSchema#> .
-
-<https://robohow.invalid/ontology/layer/{o}> a owl:Ontology ;
-    owl:imports <https://robohow.invalid/ontology> ;
-    rdfs:label {_text(spec["label"])} .
-
-rh:{o} a owl:NamedIndividual, rh:{spec["class"]} ;
-    rdfs:label {_text(spec["label"])} ;
-{desc_line}    rh:sceneName {_text(spec["scene_name"])} ;
-    rh:width {v["width"]} ; rh:depth {v["depth"]} ; rh:height {v["height"]} ;
-    rh:rootLink rh:{o}_body ;
-    rh:hasLink rh:{o}_body, rh:{o}_drawer, rh:{o}_handle, rh:{o}_handle_rest ;
-    rh:hasPart rh:{o}_body, rh:{o}_drawer ;
-    rh:hasJoint rh:{o}_drawer_joint, rh:{o}_handle_joint, rh:{o}_handle_rest_joint ;
-    rh:hasFeature rh:{o}_handle_point, rh:{o}_handle_axis, rh:{o}_handle_normal,
-                  rh:{o}_handle_rest_point, rh:{o}_opening_axis, rh:{o}_drawer_front .
-
-rh:{o}_body a owl:NamedIndividual, rh:Body ;
-    rdfs:comment "The carcass. Origin at the centre of its bottom face, x out of the front face (front at x = depth/2), z up." ;
-    rh:linkName "body" ;
-    rh:width {v["width"]} ; rh:depth {v["depth"]} ; rh:height {v["height"]} ; rh:wallThickness {v["wall"]} .
-rh:{o}_drawer a owl:NamedIndividual, rh:Drawer ;
-    rdfs:comment "The top drawer. Origin at the centre of the drawer front's outer face (flush with the carcass front when closed)." ;
-    rh:linkName "drawer" ;
-    rh:hasPart rh:{o}_handle ;
-    rh:height {v["dh"]} ; rh:clearance {v["gap"]} ; rh:mass {v["mass"]} .
-rh:{o}_handle a owl:NamedIndividual, rh:Handle ;
-    rdfs:comment "The bar handle: origin at the centre of the bar, z along the bar (body +y), x out of the drawer front (body +x), y = z x x (body -z)." ;
-    rh:linkName "handle" ;
-    rh:length {v["hl"]} ; rh:thickness {v["ht"]} ; rh:standoff {v["hs"]} ; rh:friction {v["hf"]} .
-rh:{o}_handle_rest a owl:NamedIndividual, rh:ReferenceFrame ;
-    rdfs:comment "Fixed to the body, coincides with the handle frame when the drawer is closed; x is the opening direction." ;
-    rh:linkName "handle_rest" .
-
-rh:{o}_drawer_joint a owl:NamedIndividual, rh:PrismaticJoint ;
-    rh:jointName "drawer_joint" ;
-    rh:parentLink rh:{o}_body ; rh:childLink rh:{o}_drawer ;
-    rh:x {v["front_x"]} ; rh:y 0.0 ; rh:z {v["drawer_z"]} ; rh:roll 0.0 ; rh:pitch 0.0 ; rh:yaw 0.0 ;
-    rh:dx 1.0 ; rh:dy 0.0 ; rh:dz 0.0 ;
-    rh:lowerLimit 0.0 ; rh:upperLimit {v["travel"]} ; rh:resistance {v["resistance"]} ;
-    rdfs:comment "Value = opening [m]; origin = (depth/2, 0, height - wall - clearance - drawer height/2)." .
-rh:{o}_handle_joint a owl:NamedIndividual, rh:FixedJoint ;
-    rh:jointName "handle_joint" ;
-    rh:parentLink rh:{o}_drawer ; rh:childLink rh:{o}_handle ;
-    rh:x {v["handle_x"]} ; rh:y 0.0 ; rh:z 0.0 ; rh:roll -{HALF_PI} ; rh:pitch 0.0 ; rh:yaw 0.0 ;
-    rdfs:comment "origin x = standoff + thickness/2." .
-rh:{o}_handle_rest_joint a owl:NamedIndividual, rh:FixedJoint ;
-    rh:jointName "handle_rest_joint" ;
-    rh:parentLink rh:{o}_body ; rh:childLink rh:{o}_handle_rest ;
-    rh:x {v["rest_x"]} ; rh:y 0.0 ; rh:z {v["drawer_z"]} ; rh:roll -{HALF_PI} ; rh:pitch 0.0 ; rh:yaw 0.0 .
-
-rh:{o}_handle_point a owl:NamedIndividual, rh:PointFeature ;
-    rh:hasRole rh:HandlePoint ; rh:locatedIn rh:{o}_handle ; rh:x 0.0 ; rh:y 0.0 ; rh:z 0.0 .
-rh:{o}_handle_axis a owl:NamedIndividual, rh:LineFeature ;
-    rh:hasRole rh:HandleAxis ; rh:locatedIn rh:{o}_handle ;
-    rh:x 0.0 ; rh:y 0.0 ; rh:z 0.0 ; rh:dx 0.0 ; rh:dy 0.0 ; rh:dz 1.0 .
-rh:{o}_handle_normal a owl:NamedIndividual, rh:VersorFeature ;
-    rh:hasRole rh:HandleNormal ; rh:locatedIn rh:{o}_handle ; rh:dx 1.0 ; rh:dy 0.0 ; rh:dz 0.0 .
-rh:{o}_handle_rest_point a owl:NamedIndividual, rh:PointFeature ;
-    rh:hasRole rh:HandleRestPoint ; rh:locatedIn rh:{o}_handle_rest ; rh:x 0.0 ; rh:y 0.0 ; rh:z 0.0 .
-rh:{o}_opening_axis a owl:NamedIndividual, rh:LineFeature ;
-    rh:hasRole rh:OpeningAxis ; rh:locatedIn rh:{o}_handle_rest ;
-    rh:x 0.0 ; rh:y 0.0 ; rh:z 0.0 ; rh:dx 1.0 ; rh:dy 0.0 ; rh:dz 0.0 .
-rh:{o}_drawer_front a owl:NamedIndividual, rh:PlaneFeature ;
-    rh:hasRole rh:FrontPlane ; rh:locatedIn rh:{o}_drawer ;
-    rh:x 0.0 ; rh:y 0.0 ; rh:z 0.0 ; rh:dx 1.0 ; rh:dy 0.0 ; rh:dz 0.0 .
-"""
+    except ShortFormError as e:
+        raise ExtensionError(e.errors, source=source) from None
 
 
 # ------------------------------------------------------------------------------------------
@@ -856,17 +668,31 @@ class _Checker:
                     self.unit_vector(feature, direction)
 
     def required_roles(self, obj: URIRef, features: set[Node]) -> None:
-        """One feature per role, and every role the tasks for the object's class need."""
-        players: dict[Node, list[Node]] = defaultdict(list)
+        """One feature per role (per part, for features rh:ofPart a part of the object), and
+        every role the tasks for the object's class need (for its rh:defaultPart)."""
+        players: dict[tuple, list[Node]] = defaultdict(list)
+        parts = set(self.g.objects(obj, RH.hasLink))
+        default = self.one(obj, RH.defaultPart, required=False)
+        if default is not None and default not in parts:
+            self.err(f"{self.short(obj)}: rh:defaultPart {self.short(default)} is not a part of it")
         for feature in features:
+            part = self.one(feature, RH.ofPart, required=False)
+            if part is not None and part not in parts:
+                self.err(f"{self.short(feature)}: rh:ofPart {self.short(part)} is not a part of {self.short(obj)}")
             for role in self.g.objects(feature, RH.hasRole):
-                players[role].append(feature)
-        for role, fs in sorted(players.items(), key=lambda kv: str(kv[0])):
+                players[(role, part)].append(feature)
+        owned = {part for (_, part) in players if part is not None}
+        if owned and default is None:
+            self.err(f"{self.short(obj)}: its features belong to parts ({self.shorts(owned)}): "
+                     "give it an rh:defaultPart, the one tasks act on")
+        for (role, part), fs in sorted(players.items(), key=lambda kv: (str(kv[0][0]), str(kv[0][1]))):
             if len(fs) > 1:
-                self.err(f"{self.short(obj)}: {len(fs)} features play {self.short(role)} "
-                         f"({self.shorts(fs)}); an object has at most one feature per role")
+                where = f" of {self.short(part)}" if part is not None else ""
+                self.err(f"{self.short(obj)}: {len(fs)} features{where} play {self.short(role)} "
+                         f"({self.shorts(fs)}); an object has at most one feature per role (and part)")
+        bound = {role for (role, part) in players if part in (None, default)}
         for role, task, cls in self.needed_roles(obj):
-            if role not in players:
+            if role not in bound:
                 self.err(f"{self.short(obj)}: no feature plays {self.short(role)}, which "
                          f"{self.short(task)} needs (the task for {self.short(cls)} objects)")
 

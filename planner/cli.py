@@ -57,7 +57,8 @@ def cmd_run(args) -> int:
                     video=args.video, solver=args.solver, max_sim_time=args.max_time)
     try:  # Ctrl-C or SIGTERM in the simulation ends the run where it is (interrupted)
         result = simulate(plan.program, plan.platform, plan.models, cfg, kinds=plan.kinds,
-                          anchor_role=plan.anchor_role, progress=None if not args.quiet else (lambda m: None))
+                          anchor_role=plan.anchor_role, part=plan.part,
+                          progress=None if not args.quiet else (lambda m: None))
     except RunError as exc:
         _err(str(exc))
         return EXIT_BAD_INPUT
@@ -173,6 +174,8 @@ def build_parser() -> argparse.ArgumentParser:
     task_opt = argparse.ArgumentParser(add_help=False)
     task_opt.add_argument("task", help="task: open_drawer, operate_printer, roll_dough (robohow kb tasks)")
     task_opt.add_argument("--object", help="object acted on (default: the task's own; robohow kb objects)")
+    task_opt.add_argument("--part", help="the part acted on, for an object with several alike (a chest's "
+                          "drawers; default: the object's rh:defaultPart)")
     task_opt.add_argument("--placement", choices=("near", "far"), default="near",
                           help="near: the object in the robot's reach (default); far: 1.5-3 m away, the robot "
                           "goes there first (with the knowledge base's navigate action)")

@@ -18,7 +18,6 @@ from typing import Optional
 from planner.console import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, CommandError, interruptible
 from planner.console import err as _err
 from planner.console import err as _note  # progress and notes go to standard error too
-from planner.console import report_program_errors
 
 
 def layer_dir(args) -> Path:
@@ -64,6 +63,12 @@ def _names(reasoner, args, *, robot: bool = True, allow_all: bool = False) -> No
     try:
         reasoner.check_names(task=args.task, obj=getattr(args, "object", None),
                              robot=args.robot if robot and args.robot != "all" else None)
+        if getattr(args, "part", None) is not None:  # a part of the object acted on
+            obj = args.object or reasoner.default_object(args.task)
+            known = reasoner.parts(obj)
+            if args.part not in known:
+                raise UnknownNameError(f"{obj} has no part {args.part!r} with features of its own "
+                                       f"(its parts: {', '.join(known) or 'none: it has one'})")
     except UnknownNameError as exc:
         raise CommandError(str(exc)) from None
 
@@ -373,7 +378,7 @@ def cmd_actions(args) -> int:
     reasoner = open_reasoner(args)
     _names(reasoner, args, robot=False)
     try:
-        data = reasoner.actions(args.task, obj=args.object, placement=args.placement)
+        data = reasoner.actions(args.task, obj=args.object, placement=args.placement, part=args.part)
     except KnowledgeBaseError as exc:
         raise CommandError(str(exc)) from None
     if args.json:
@@ -417,7 +422,7 @@ def cmd_feasible(args) -> int:
     reasoner = open_reasoner(args)
     _names(reasoner, args, allow_all=True)
     if args.robot == "all":
-        rows = reasoner.matrix(args.task, obj=args.object, placement=args.placement)
+        rows = reasoner.matrix(args.task, obj=args.object, placement=args.placement, part=args.part)
         if args.json:
             _dump([f.to_json() for f in rows])
         else:
@@ -430,7 +435,7 @@ def cmd_feasible(args) -> int:
                 print(f"  {f.robot:<{width}}  {status}")
         # the matrix is an answer about the task: 0 if some robot can do it
         return EXIT_OK if any(f.feasible for f in rows) else EXIT_FAILED
-    f = reasoner.feasibility(args.task, robot=args.robot, obj=args.object, placement=args.placement)
+    f = reasoner.feasibility(args.task, robot=args.robot, obj=args.object, placement=args.placement, part=args.part)
     if args.json:
         _dump(f.to_json())
     else:
@@ -446,7 +451,7 @@ def cmd_spec(args) -> int:
 
     reasoner = open_reasoner(args)
     _names(reasoner, args)
-    f = reasoner.feasibility(args.task, robot=args.robot, obj=args.object, placement=args.placement)
+    f = reasoner.feasibility(args.task, robot=args.robot, obj=args.object, placement=args.placement, part=args.part)
     if args.action is not None:  # only that action has to be feasible
         known = [a.name for a in f.actions]
         if args.action not in known:
@@ -458,7 +463,7 @@ def cmd_spec(args) -> int:
         return EXIT_FAILED
     try:
         data = reasoner.spec(args.task, robot=args.robot, obj=args.object, check=False, action=args.action,
-                             placement=args.placement)
+                             placement=args.placement, part=args.part)
     except UnknownNameError as exc:
         raise CommandError(str(exc)) from None
     try:  # the emitted program must be a valid one: a failure here is a KB or rules bug

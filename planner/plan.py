@@ -48,11 +48,12 @@ class RunPlan:
     models: list  # the task's objects' simulation models, its own first
     kinds: list
     anchor_role: str = "HandlePoint"
+    part: Optional[str] = None  # the link of the part acted on (None: the object's default)
     goal: Optional[WorldGoal] = None
     notes: list = field(default_factory=list)
 
 
-def world_goal(kb, task: str, model) -> Optional[WorldGoal]:
+def world_goal(kb, task: str, model, part: Optional[str] = None) -> Optional[WorldGoal]:
     """The task's rh:hasGoal for the object ``model``: the joint that moves the feature
     playing its rh:goalRole, at least rh:lower (or a published value rh:goalValue)."""
     from ontology.kb import RH
@@ -72,7 +73,7 @@ def world_goal(kb, task: str, model) -> Optional[WorldGoal]:
         name = str(value).replace("{object}", model.scene_name)
     else:
         role = g.value(goal, RH.goalRole)
-        feature = model.feature(kb.name(role)) if role is not None else None
+        feature = model.feature(kb.name(role), part) if role is not None else None
         joint = model.moving_joint(feature.link) if feature is not None else None
         if joint is None:
             return None
@@ -107,7 +108,7 @@ def resolve_run(args, reasoner) -> RunPlan | int:
         f = reasoner.program_feasibility(program, robot=args.robot)
         program_source = str(args.program)
     else:
-        f = reasoner.feasibility(task, robot=args.robot, obj=obj, placement=args.placement)
+        f = reasoner.feasibility(task, robot=args.robot, obj=obj, placement=args.placement, part=args.part)
         program = None
     object_side = [c for a in f.actions for c in a.missing if c[-1]["step"] in ("no_feature", "beyond_limit")]
     if not f.feasible and object_side:
@@ -137,15 +138,24 @@ def resolve_run(args, reasoner) -> RunPlan | int:
         raise CommandError(f"cannot simulate {obj}: {exc}") from None
     try:
         if program is None:  # the emitted program has the platform's safety constraints
-            data = reasoner.spec(task, robot=args.robot, obj=obj, check=False, placement=args.placement)
+            data = reasoner.spec(task, robot=args.robot, obj=obj, check=False, placement=args.placement,
+                                 part=args.part)
         else:  # a hand-written program runs with them too
             data = reasoner.with_platform(program.model_dump(mode="json", exclude_unset=True), robot=args.robot)
         program = program_from_data(data)
     except (ProgramError, KnowledgeBaseError) as exc:
         raise CommandError(f"{args.robot}'s safety constraints do not fit the program: {exc}") from None
+    part = _part_link(kb, args.part)
     return RunPlan(task=task, object=obj, program=program, program_source=program_source, program_data=data,
                    feasibility=f.to_json(), platform=platform, models=[model], kinds=[kind],
-                   anchor_role=_placement_role(kb, task), goal=world_goal(kb, task, model))
+                   anchor_role=_placement_role(kb, task), part=part, goal=world_goal(kb, task, model, part))
+
+
+def _part_link(kb, part: Optional[str]) -> Optional[str]:
+    """The link name of the KB part ``part`` (the reasoner has checked it belongs to the object)."""
+    from ontology.kb import RH
+
+    return None if part is None else str(kb.graph.value(RH[part], RH.linkName))
 
 
 def _placement_role(kb, task: str) -> str:

@@ -241,7 +241,7 @@ def run_loop(program: Program, platform, scene, sensing: Sensing, recorders: Seq
 
 
 def simulate(program: Program, platform, models: Sequence, cfg: RunConfig, *, kinds: Sequence = (),
-             sources: Sequence[Callable] = (), anchor_role: str = "HandlePoint",
+             sources: Sequence[Callable] = (), anchor_role: str = "HandlePoint", part: Optional[str] = None,
              progress: Optional[Callable[[str], None]] = None) -> RunResult:
     """Build the world and the scene (``models``: the task's objects, its own first; their
     kinds), run ``program`` on ``platform`` and record the trace (and the video with
@@ -260,7 +260,7 @@ def simulate(program: Program, platform, models: Sequence, cfg: RunConfig, *, ki
     try:
         try:
             scene = build_scene(world, platform, models, seed=cfg.seed, placement=cfg.placement,
-                                anchor_role=anchor_role, kinds=kinds)
+                                anchor_role=anchor_role, kinds=kinds, part=part)
         except (PlacementError, UnbuildableObjectError) as exc:
             raise RunError(str(exc)) from None
         truth = SceneTruth(scene)

@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 import os
 import tempfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Dict, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
@@ -97,7 +97,8 @@ class JointModel:
 
 @dataclass(frozen=True)
 class FeatureModel:
-    """A geometric feature: its role, link, kind, point and direction in the link frame."""
+    """A geometric feature: its role, link, kind, point and direction in the link frame, and
+    the part (link) it belongs to when the object has several alike (rh:ofPart)."""
 
     name: str
     role: str
@@ -105,6 +106,7 @@ class FeatureModel:
     kind: str  # point, versor, line, plane
     xyz: Tuple[float, float, float]
     dxyz: Tuple[float, float, float]
+    part: Optional[str] = None
 
 
 @dataclass(frozen=True)
@@ -118,6 +120,7 @@ class ArticulatedModel:
     joints: Tuple[JointModel, ...]
     features: Tuple[FeatureModel, ...] = ()
     support_height: float = 0.0
+    default_part: Optional[str] = None  # the link tasks act on (rh:defaultPart)
 
     @classmethod
     def from_kb(cls, kb, obj: str) -> "ArticulatedModel":
@@ -165,12 +168,15 @@ class ArticulatedModel:
                 R = R @ _axis_angle(axis, value)
         return P, R
 
-    def feature(self, role: str) -> Optional[FeatureModel]:
-        return next((f for f in self.features if f.role == role), None)
+    def feature(self, role: str, part: Optional[str] = None) -> Optional[FeatureModel]:
+        """The feature playing ``role`` for ``part`` (default: the default part): one of that
+        part, or one that belongs to no part."""
+        part = part or self.default_part
+        return next((f for f in self.features if f.role == role and f.part in (None, part)), None)
 
-    def feature_position(self, role: str) -> Optional[np.ndarray]:
+    def feature_position(self, role: str, part: Optional[str] = None) -> Optional[np.ndarray]:
         """Where the feature playing ``role`` is, in the root frame, with the object closed."""
-        f = self.feature(role)
+        f = self.feature(role, part)
         if f is None:
             return None
         P, R = self.rest_pose(f.link)
@@ -352,10 +358,14 @@ class _Reader:
                                         ("line", "LineFeature"), ("plane", "PlaneFeature")) if self.is_a(node, c)), None)
             if kind is None:
                 continue
+            part = g.value(node, RH.ofPart)
             features.append(FeatureModel(self.local(node), self.local(role), names[link], kind,
-                                         self.vec(node, ("x", "y", "z")), self.vec(node, ("dx", "dy", "dz"))))
+                                         self.vec(node, ("x", "y", "z")), self.vec(node, ("dx", "dy", "dz")),
+                                         names.get(part)))
+        default = g.value(self.iri, RH.defaultPart)
         return cls(name=self.obj, scene_name=scene, root=names[root], links=tuple(links), joints=tuple(joints),
-                   features=tuple(features), support_height=self.number(self.iri, "supportHeight", 0.0))
+                   features=tuple(features), support_height=self.number(self.iri, "supportHeight", 0.0),
+                   default_part=names.get(default))
 
     def shape(self, node) -> ShapeModel:
         xyz, rpy = self.vec(node, ("x", "y", "z")), self.vec(node, ("roll", "pitch", "yaw"))

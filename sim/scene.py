@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Dict, Mapping, Optional, Protocol, Sequence, Tuple
+from typing import Dict, Optional, Protocol, Sequence, Tuple
 
 import numpy as np
 from .world import quiet_stdout as _quiet  # noqa: F401  (imports pybullet silently first)
@@ -190,12 +190,14 @@ def _support(world: World, model: ArticulatedModel, position: np.ndarray, yaw: f
 
 
 def build_scene(world: World, platform: PlatformModel, models: Sequence, *, seed: int,
-                placement: str = "near", anchor_role: str = "HandlePoint", kinds: Sequence[ObjectKind] = ()) -> Scene:
+                placement: str = "near", anchor_role: str = "HandlePoint", kinds: Sequence[ObjectKind] = (),
+                part: Optional[str] = None) -> Scene:
     """Build the robot and the task's objects in ``world`` (see the module docstring).
 
     ``models`` are the objects' simulation models, the task's own object first (only that
     one is placed for now: a task that binds further objects needs their kinds to place
-    them); ``kinds`` the kind of each (default: articulated).
+    them); ``kinds`` the kind of each (default: articulated); ``part`` the part acted on
+    (its feature playing ``anchor_role`` is placed; default: the object's default part).
     """
     if placement not in PLACEMENTS:
         raise PlacementError(f"unknown placement {placement!r} (known: {', '.join(PLACEMENTS)})")
@@ -207,7 +209,7 @@ def build_scene(world: World, platform: PlatformModel, models: Sequence, *, seed
     model = models[0]
     kind = kinds[0] if kinds else _KINDS["Object"]
     rng = np.random.default_rng(int(seed))
-    anchor_local = model.feature_position(anchor_role)
+    anchor_local = model.feature_position(anchor_role, part)
     if anchor_local is None:
         raise PlacementError(f"{model.name} has no feature playing {anchor_role}, which the scene places by")
     dyaw = float(rng.uniform(-MAX_YAW, MAX_YAW))
