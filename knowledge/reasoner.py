@@ -150,13 +150,24 @@ def render_chain(chain: list[dict]) -> str:
         elif kind == "no_feature":
             parts.append(f"{step['object']} has no feature playing {step['role']}" + _gloss(step.get("comment")))
         elif kind == "beyond_limit":
-            parts.append(f"drives the opening to {step['target']:g}, beyond the upper limit "
-                         f"{step['limit']:g} of {step['joint']}")
+            parts.append(f"moves {step['joint']} by {step['travel']:g}, beyond its range of {step['range']:g}")
+        elif kind == "wrong_joint_type":
+            parts.append(f"{step['joint']} is a {_joint_kind(step['has'])}; this needs a {_joint_kind(step['needs'])}")
+        elif kind == "no_moving_joint":
+            parts.append(f"{step['link']} does not move (no joint but fixed ones to the root)")
+        elif kind == "too_thick":
+            parts.append(f"grasps {step['link']}, {step['thickness']:g} m thick: {step['robot']}'s gripper opens "
+                         f"{step['opening']:g} m")
         elif kind == "not_derived":
             parts.append(f"the reasoner did not derive {step['capability']} for {step['robot']}")
         else:  # a step kind added to the rules but not here
             parts.append(json.dumps(step))
     return " -> ".join(parts)
+
+
+def _joint_kind(cls: str) -> str:
+    return {"PrismaticJoint": "prismatic joint (a straight slide)", "RevoluteJoint": "revolute joint (a hinge)",
+            "FixedJoint": "fixed joint"}.get(cls, cls)
 
 
 def _gloss(comment: Optional[str]) -> str:
@@ -177,8 +188,15 @@ def _remedy(leaf: dict) -> str:
     if kind == "no_control_framework":
         return f"a control framework for {leaf['robot']}"
     if kind == "beyond_limit":
-        return (f"an object whose {leaf['joint']} opens at least {leaf['target']:g} "
-                f"(it opens {leaf['limit']:g})")
+        return (f"an object whose {leaf['joint']} moves at least {leaf['travel']:g} "
+                f"(it moves {leaf['range']:g})")
+    if kind == "wrong_joint_type":
+        return f"an object whose part moves on a {_joint_kind(leaf['needs'])} (or another task for it)"
+    if kind == "no_moving_joint":
+        return f"an object whose {leaf['link']} moves"
+    if kind == "too_thick":
+        return (f"a handle thinner than {leaf['opening'] - 0.01:g} m, or a gripper that opens more than "
+                f"{leaf['thickness'] + 0.01:g} m")
     if kind == "no_feature":
         return (f"describe the {leaf['role']} feature of {leaf['object']}" + _gloss(leaf.get("comment"))
                 + " in its model (robohow kb add)")
@@ -284,6 +302,9 @@ class Reasoner:
     def default_object(self, task: str) -> str:
         self._check(task, self._tasks, "task")
         rows = self.kb.sparql("SELECT ?o WHERE { ?t rh:defaultObject ?o }", t=task)
+        if not rows:
+            raise UnknownNameError(f"{task} has no object of its own: name one with --object "
+                                   f"(known: {', '.join(sorted(self._objects))})")
         return self.kb.name(rows[0][0])
 
     # ----------------------------------------------------------------- questions

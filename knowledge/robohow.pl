@@ -248,7 +248,8 @@ role_path(X, Role, [X|Path]) :- uses(X, Y), triple(Y, rh:requiresRole, Role), ro
 %   For every primitive action of Task (IRIs), Missing lists the explanation chains of
 %   what Robot lacks for it and what Object does not provide.  A chain is a list:
 %   uses(Path) (the used things, from the action down), then needs(C) and the steps of
-%   lacking/3, or no_feature(Object, Role), or beyond_limit(Joint, Limit, Target).
+%   lacking/3, or no_feature(Object, Role), or what the physics will need of the object
+%   (part_motion_problem/4, grasp_problem/5).
 action_verdict(Act, O, R, Name, Missing) :-
     primitive_action(Act, Name, A),
     activity_task(Act, T),
@@ -268,9 +269,10 @@ missing_chain(_T, O, _R, A, _Lacking, Unbound, Len, [uses(Path), no_feature(O, R
     member(Role, Unbound),
     role_path(A, Role, Path),
     length(Path, Len).
-missing_chain(T, O, _R, A, _Lacking, _Unbound, 3, [uses([A, Tpl, C]), beyond_limit(J, Upper, Target)]) :-
-    triple(A, rh:hasTemplate, Tpl),
-    opening_beyond_limit(T, O, Tpl, C, J, Upper, Target).
+missing_chain(T, O, _R, A, _Lacking, _Unbound, 1, [uses([A]), Problem]) :-
+    part_motion_problem(T, O, A, Problem).
+missing_chain(T, O, R, A, _Lacking, _Unbound, 1, [uses([A]), Problem]) :-
+    grasp_problem(T, O, R, A, Problem).
 
 %!  capability_chain(+X, +Robot, +C, -Len, -Chain) is nondet.
 %   The capability C that X needs (through what it uses) and Robot lacks, explained.
@@ -313,27 +315,48 @@ mentioned(needs(X), X).
 mentioned(no_feature(_, X), X).
 mentioned(X-_, X) :- atom(X).  % an alternative of none_of/1
 
-%!  opening_beyond_limit(+T, +O, +Tpl, -C, -Joint, -Upper, -Target) is nondet.
-%   A constraint of the template drives a projection on the object's opening axis to a
-%   numeric target beyond the travel of the joint that moves the handle (a drawer that
-%   opens 5 cm cannot be pulled 20 cm).
-opening_beyond_limit(T, O, Tpl, C, J, Upper, Target) :-
-    opening_constraint(Tpl, C, Target),
+%!  part_motion_problem(+Task, +Object, +Action, -Problem) is nondet.
+%   What the physics will need of the object for an action that moves a part (generic, from
+%   the action's knowledge): the part carrying the feature of rh:movesPartOf moves on a joint
+%   (no_moving_joint(Link) else), of the type rh:requiresJointType says (a straight pull
+%   needs a prismatic joint, a swing a revolute one: wrong_joint_type(Joint, Type)), whose
+%   range covers rh:requiresTravel (beyond_limit(Joint, Range, Travel): a drawer that opens
+%   5 cm cannot be pulled 20 cm).
+part_motion_problem(T, O, A, Problem) :-
+    triple(A, rh:movesPartOf, Role),
     bound_objects(T, O, Objects),
-    once(feature_playing(Objects, rh:'HandlePoint', F)),
+    once(feature_playing(Objects, Role, F)),  % (a missing feature is reported as such)
     triple(F, rh:locatedIn, Link),
-    moving_joint(Link, J),
-    lit(J, rh:upperLimit, Upper),
-    Target > Upper + 1.0e-9.
+    (   moving_joint(Link, J)
+    ->  (   triple(A, rh:requiresJointType, JT), \+ triple(J, rdf:type, JT)
+        ->  Problem = wrong_joint_type(J, JT)
+        ;   lit(A, rh:requiresTravel, Travel), lit(J, rh:upperLimit, Up), lit(J, rh:lowerLimit, Lo),
+            Range is Up - Lo, Travel > Range + 1.0e-9
+        ->  Problem = beyond_limit(J, Range, Travel)
+        )
+    ;   Problem = no_moving_joint(Link)
+    ).
 
-%   a constraint of the template driving the projection on the opening axis to a number
-:- table opening_constraint/3.
-opening_constraint(Tpl, C, Target) :-
-    triple(Tpl, rh:hasConstraint, C),
-    triple(C, rh:onExpression, E),
-    triple(E, rh:expressionType, rh:point_on_line_projection),
-    triple(E, rh:p1, Prim), triple(Prim, rh:bindsRole, rh:'OpeningAxis'),
-    lit(C, rh:target, Target), number(Target).
+joint_kind(J, K) :-
+    member(Local, ['PrismaticJoint', 'RevoluteJoint', 'FixedJoint']), rdf_global_id(rh:Local, K),
+    triple(J, rdf:type, K), !.
+
+gripper_opening(R, M) :-
+    triple(R, rh:hasComponent, G), triple(G, rdf:type, rh:'Gripper'), lit(G, rh:maxOpening, M).
+
+%!  grasp_problem(+Task, +Object, +Robot, +Action, -Problem) is nondet.
+%   The handle an action grasps (the link of the feature of rh:graspsRole, its rh:thickness)
+%   must fit in the robot's widest gripper (rh:maxOpening) with 1 cm to spare:
+%   too_thick(Link, Thickness, Robot, Opening).  A robot whose grippers give no opening is
+%   not judged here.
+grasp_problem(T, O, R, A, too_thick(Link, Th, R, Max)) :-
+    triple(A, rh:graspsRole, Role),
+    bound_objects(T, O, Objects),
+    once(feature_playing(Objects, Role, F)),
+    triple(F, rh:locatedIn, Link), lit(Link, rh:thickness, Th),
+    findall(M, gripper_opening(R, M), Ms), max_list(Ms, Max),
+    number(Max),
+    Th > Max - 0.01.
 
 %   the first movable joint from a link up towards the root (fixed joints carry along)
 moving_joint(Link, J) :-
@@ -437,8 +460,15 @@ step_json(no_control_framework(R), [json([step=no_control_framework, robot=RN])|
     name_of(R, RN).
 step_json(no_feature(O, Role), [json([step=no_feature, object=ON, role=RoN, comment=Cm])|T], T) :-
     name_of(O, ON), name_of(Role, RoN), comment_of(Role, Cm).
-step_json(beyond_limit(J, Upper, Target), [json([step=beyond_limit, joint=JN, limit=Upper, target=Target])|T], T) :-
+step_json(beyond_limit(J, Range, Travel), [json([step=beyond_limit, joint=JN, range=Range, travel=Travel])|T], T) :-
     name_of(J, JN).
+step_json(wrong_joint_type(J, JT), [json([step=wrong_joint_type, joint=JN, has=HN, needs=NN])|T], T) :-
+    name_of(J, JN), name_of(JT, NN),
+    (   joint_kind(J, K) -> name_of(K, HN) ; HN = unknown ).
+step_json(no_moving_joint(L), [json([step=no_moving_joint, link=LN])|T], T) :-
+    name_of(L, LN).
+step_json(too_thick(L, Th, R, Max), [json([step=too_thick, link=LN, thickness=Th, robot=RN, opening=Max])|T], T) :-
+    name_of(L, LN), name_of(R, RN).
 step_json(not_derived(R, C), [json([step=not_derived, robot=RN, capability=CN])|T], T) :-
     name_of(R, RN), name_of(C, CN).
 

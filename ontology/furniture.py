@@ -96,6 +96,7 @@ class DoorSpec:
     resistance: Decimal  # [N m]
     handle: HandleSpec
     clearance: Decimal = Decimal("0.004")
+    damping: Decimal = ZERO  # [N m s/rad] of the hinge
 
 
 @dataclass(frozen=True)
@@ -148,7 +149,7 @@ class _Writer:
         return iri
 
     def joint(self, key: str, cls: str, joint_name: str, parent: str, child: str, xyz, rpy=(ZERO, ZERO, ZERO),
-              *, axis=None, lower=None, upper=None, resistance=None, comment: str = "") -> None:
+              *, axis=None, lower=None, upper=None, resistance=None, damping=None, comment: str = "") -> None:
         iri = f"rh:{self.o}_{key}"
         self.joints.append(iri)
         roll, pitch, yaw = (r if isinstance(r, str) else _n(r) for r in rpy)
@@ -159,7 +160,8 @@ class _Writer:
         if axis is not None:
             lines[-1] += " ;"
             lines.append(f"    rh:dx {_n(axis[0])} ; rh:dy {_n(axis[1])} ; rh:dz {_n(axis[2])} ; "
-                         f"rh:lowerLimit {_n(lower)} ; rh:upperLimit {_n(upper)} ; rh:resistance {_n(resistance)}")
+                         f"rh:lowerLimit {_n(lower)} ; rh:upperLimit {_n(upper)} ; rh:resistance {_n(resistance)}"
+                         + (f" ; rh:damping {_n(damping)}" if damping else ""))
         if comment:
             lines[-1] += " ;"
             lines.append(f"    rdfs:comment {_text(comment)}")
@@ -354,7 +356,7 @@ def cupboard_turtle(o: str, *, cls: str = "Cabinet", label: str, description: Op
     hinge = (D / TWO, side * W / TWO, door.clearance / TWO)
     axis_z = Decimal(-1) if door.hinge == "left" else Decimal(1)  # a positive angle swings the door out
     w.joint("door_joint", "RevoluteJoint", "door_joint", body_iri, door_iri, hinge,
-            axis=(ZERO, ZERO, axis_z), lower=ZERO, upper=door.travel, resistance=door.resistance,
+            axis=(ZERO, ZERO, axis_z), lower=ZERO, upper=door.travel, resistance=door.resistance, damping=door.damping,
             comment="Value = opening angle [rad]; a positive angle swings the free edge out of the front.")
     hx = door.thickness + h.standoff + h.thickness / TWO
     w.joint("handle_joint", "FixedJoint", "handle_joint", door_iri, handle, (hx, handle_y, hz))
@@ -389,7 +391,7 @@ DRAWER_KEYS = {"height": False, "clearance": True, "mass": False, "travel": Fals
 HANDLE_KEYS = {"length": False, "thickness": False, "standoff": False, "friction": True, "offset?": "any",
                "height?": False}
 DOOR_KEYS = {"hinge": "text", "thickness": False, "mass": False, "travel": False, "resistance": True,
-             "clearance?": True}
+             "damping?": True, "clearance?": True}
 STRINGS = {"object": True, "class": False, "label": False, "description": False, "scene_name": False,
            "target": False}  # key -> required
 TOP_KEYS = [*STRINGS, "support_height", "body", "drawer", "handle", "drawers", "door"]
@@ -567,7 +569,7 @@ def read_short_form(data: dict) -> tuple[str, dict]:
             if d["hinge"] not in ("left", "right"):
                 errors.append(f"door.hinge: {_brief(d['hinge'])} is neither left nor right (as one faces the door)")
             door = DoorSpec(d["hinge"], d["thickness"], d["mass"], d["travel"], d["resistance"], h,
-                            d.get("clearance", Decimal("0.004")))
+                            d.get("clearance", Decimal("0.004")), d.get("damping", ZERO))
     if body is not None and len(body) == len(BODY_KEYS):
         b = BodySpec(body["width"], body["depth"], body["height"], body["wall_thickness"])
         stack = sum((d.height + 2 * d.clearance + b.wall for d in drawers), ZERO) + b.wall

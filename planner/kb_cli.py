@@ -63,8 +63,8 @@ def _names(reasoner, args, *, robot: bool = True, allow_all: bool = False) -> No
     try:
         reasoner.check_names(task=args.task, obj=getattr(args, "object", None),
                              robot=args.robot if robot and args.robot != "all" else None)
+        obj = getattr(args, "object", None) or reasoner.default_object(args.task)  # one to act on
         if getattr(args, "part", None) is not None:  # a part of the object acted on
-            obj = args.object or reasoner.default_object(args.task)
             known = reasoner.parts(obj)
             if args.part not in known:
                 raise UnknownNameError(f"{obj} has no part {args.part!r} with features of its own "

@@ -16,7 +16,12 @@ from planner.console import EXIT_BAD_INPUT, EXIT_FAILED, CommandError
 from planner.console import err as _note
 from planner.console import report_program_errors
 
-__all__ = ["RunPlan", "WorldGoal", "resolve_run", "world_goal"]
+__all__ = ["RunPlan", "WorldGoal", "resolve_run", "world_goal", "OBJECT_SIDE"]
+
+#: ends of explanation chains about the object (what the physics will need of it): no
+#: override runs those, since no program can bind a missing feature or open a drawer
+#: further than it goes
+OBJECT_SIDE = ("no_feature", "beyond_limit", "wrong_joint_type", "no_moving_joint", "too_thick")
 
 
 @dataclass(frozen=True)
@@ -110,7 +115,7 @@ def resolve_run(args, reasoner) -> RunPlan | int:
     else:
         f = reasoner.feasibility(task, robot=args.robot, obj=obj, placement=args.placement, part=args.part)
         program = None
-    object_side = [c for a in f.actions for c in a.missing if c[-1]["step"] in ("no_feature", "beyond_limit")]
+    object_side = [c for a in f.actions for c in a.missing if c[-1]["step"] in OBJECT_SIDE]
     if not f.feasible and object_side:
         # the override is for what the robot lacks; no program binds a feature the object
         # lacks, and none opens a drawer further than it goes
