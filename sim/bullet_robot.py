@@ -155,6 +155,8 @@ class BulletRobot:
         if g:
             self.set_finger_friction(g.friction)
 
+        for lname in d.collision_free_links:  # safety volumes: no contacts
+            p.setCollisionFilterGroupMask(self.id, self.link_index[lname], 0, 0, physicsClientId=cid)
         self._virtual = [self.joint_index[j] for j in virtual]
         if d.base_kind == "planar":
             # the virtual joints carry the base: no contact with the floor (it would brake it)

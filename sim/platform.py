@@ -164,6 +164,7 @@ class PlatformModel:
     feet: Tuple[FootBox, ...] = ()
     drive_force: float = 2000.0
     erd_robots: Optional[str] = None
+    collision_free_links: Tuple[str, ...] = ()  # links that collide with nothing (safety volumes)
 
     @property
     def base_dofs(self) -> Tuple[str, ...]:
@@ -351,6 +352,12 @@ class _PlatformReader:
 
         home = self.pairs(iri, "homePosture", urdf)
         forces = self.pairs(iri, "jointForceLimits", urdf)
+        if gripper is not None:  # the finger motor's force, unless the limits say otherwise
+            forces.setdefault(gripper.joints[0], gripper.force)
+        free = tuple((self.text(iri, "collisionFreeLinks") or "").split())
+        for link in free:
+            if not urdf.has_link(link):
+                self.fail(f"rh:collisionFreeLinks: the URDF has no link {link!r}")
         frames = self.frames(urdf)
         frames.setdefault("base", FrameOffset(base_link))
         reach = None
@@ -378,7 +385,7 @@ class _PlatformReader:
             gripper=gripper, joint_force_limits=_ro(forces), joint_velocity_limits=_ro(velocity),
             velocity_scale=self.number(iri, "velocityScale", 0.5), reach=reach,
             control_defaults=_ro(defaults), joint_drive=drive, feet=tuple(feet), drive_force=drive_force,
-            erd_robots=robots)
+            erd_robots=robots, collision_free_links=free)
 
     def pairs(self, node, prop: str, urdf: Urdf) -> dict[str, float]:
         text = self.text(node, prop) or ""
