@@ -301,21 +301,18 @@ class BulletRobot:
         return float(np.arctan2(R[1, 0], R[0, 0]))
 
     def place_on_floor(self, xy: Sequence[float], yaw: float, clearance: float = 1e-4) -> None:
-        """Put a floating base at ``xy`` with ``yaw``, at the height where its lowest sole
-        (or link) touches the floor, at rest."""
+        """Put a floating base's link at ``xy``, level, turned by ``yaw``, at the height where
+        its lowest sole (or link) touches the floor, at rest."""
         cid = self._cid
         orn = p.getQuaternionFromEuler([0.0, 0.0, float(yaw)])
-        p.resetBasePositionAndOrientation(self.id, [xy[0], xy[1], 0.0], orn, physicsClientId=cid)
+        _set_base_link_pose(self.id, [xy[0], xy[1], 0.0], orn, cid)
         p.resetBaseVelocity(self.id, [0, 0, 0], [0, 0, 0], physicsClientId=cid)
-        soles = [f for a, f in self.description.frames.items() if a in ("left_sole", "right_sole")]
-        if soles:
+        if any(a in self.description.frames for a in ("left_sole", "right_sole")):
             lowest = min(self.frame_pose(a)[0][2] for a in ("left_sole", "right_sole") if a in self.description.frames)
         else:
             lowest = min(p.getAABB(self.id, li, physicsClientId=cid)[0][2]
                          for li in range(-1, p.getNumJoints(self.id, physicsClientId=cid)))
-        pos, _ = p.getBasePositionAndOrientation(self.id, physicsClientId=cid)
-        p.resetBasePositionAndOrientation(self.id, [pos[0], pos[1], pos[2] - lowest + clearance], orn,
-                                          physicsClientId=cid)
+        _set_base_link_pose(self.id, [xy[0], xy[1], clearance - lowest], orn, cid)
 
     def _squeeze_target(self, name: str, v: float) -> float:
         """Target speed for a gripper master (see ``GripperSpec.squeeze_speed``)."""
@@ -483,6 +480,14 @@ class BulletRobot:
 
 
 # ---------------------------------------------------------------------- helpers
+def _set_base_link_pose(body: int, position, quaternion, cid: int) -> None:
+    """Place the base *link* frame (PyBullet's reset places the base's inertial frame, which
+    the URDF's inertia may tilt: 7° for TALOS' pelvis)."""
+    lpos, lorn = p.getDynamicsInfo(body, -1, physicsClientId=cid)[3:5]
+    wpos, worn = p.multiplyTransforms(position, quaternion, lpos, lorn)
+    p.resetBasePositionAndOrientation(body, wpos, worn, physicsClientId=cid)
+
+
 def _base_link_pose(body: int, cid: int) -> Tuple[np.ndarray, np.ndarray]:
     pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=cid)  # inertial frame
     lpos, lorn = p.getDynamicsInfo(body, -1, physicsClientId=cid)[3:5]

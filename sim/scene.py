@@ -214,15 +214,17 @@ def build_scene(world: World, platform: PlatformModel, models: Sequence, *, seed
         raise PlacementError(f"{model.name} has no feature playing {anchor_role}, which the scene places by")
     dyaw = float(rng.uniform(-MAX_YAW, MAX_YAW))
     z = model.support_height + float(anchor_local[2])
+    robot = BulletRobot(world, platform)
+    base_z = float(robot.base_state()[0][2])  # the reach region is in the base frame (a humanoid's pelvis)
     if placement == "near":
         if platform.reach is None:
             raise PlacementError(f"{platform.name} has no reach region (rh:reachRegion) to place {model.name} in")
         lo, hi = platform.reach.lower, platform.reach.upper
         xy = rng.uniform(lo[:2], hi[:2])
-        if not lo[2] - 1e-9 <= z <= hi[2] + 1e-9:
+        if not lo[2] - 1e-9 <= z - base_z <= hi[2] + 1e-9:
             raise PlacementError(
                 f"{model.name}'s {anchor_role} is {z:.2f} m high (on a {model.support_height:.2f} m support), "
-                f"outside {platform.name}'s reach of {lo[2]:.2f}-{hi[2]:.2f} m")
+                f"outside {platform.name}'s reach of {lo[2] + base_z:.2f}-{hi[2] + base_z:.2f} m")
         anchor = np.array([xy[0], xy[1], z])
         yaw = math.pi + dyaw
     else:
@@ -232,7 +234,6 @@ def build_scene(world: World, platform: PlatformModel, models: Sequence, *, seed
         yaw = bearing + math.pi + dyaw
     position = anchor - _rz(yaw) @ np.asarray(anchor_local, float)
     position[2] = model.support_height
-    robot = BulletRobot(world, platform)
     body = kind.build(world, model, position, yaw)
     supports = [s for s in [_support(world, model, position, yaw)] if s is not None]
     return Scene(world=world, robot=robot, objects={model.scene_name: body}, seed=int(seed),
