@@ -1,29 +1,37 @@
-"""The user layer of the knowledge base: new objects added next to the shipped ontology.
+"""The user layer of the knowledge base: new objects and new robots added next to the
+shipped ontology.
 
-``robohow kb add FILE`` (library part: :func:`add_object`) takes the description of a new
-object, checks it and stores it as Turtle in the *layer directory*
-(:func:`default_layer_dir`).  Every later load of the knowledge base reads the shipped
-files plus the layer's ``*.ttl`` files (:func:`layer_files`)::
+``robohow kb add FILE`` (library part: :func:`add_file`) takes the description of new
+objects (furniture, appliances) or of new robots (platforms), checks it and stores it as
+Turtle in the *layer directory* (:func:`default_layer_dir`).  Every later load of the
+knowledge base reads the shipped files plus the layer's ``*.ttl`` files
+(:func:`layer_files`)::
 
     kb = KnowledgeBase.load([*SHIPPED_FILES, *layer_files(default_layer_dir())])
 
 A file is accepted only when
 
-1. it parses (Turtle ``.ttl``, RDF/XML ``.owl``/``.rdf``, or the short YAML form below);
-2. :func:`check_object_graph` finds no structural problem: the objects have a scene name,
-   links, a joint tree, well-formed features with unit directions, and every feature role
-   that the tasks for their class need (a new ``rh:ChestOfDrawers`` must offer what
-   ``rh:open_drawer`` binds), with new names only;
+1. it parses (Turtle ``.ttl``, RDF/XML ``.owl``/``.rdf``, or a short YAML form);
+2. the structural check finds no problem, with new names only:
+   :func:`~ontology.object_check.check_object_graph` for objects (a scene name, links, a
+   joint tree, well-formed features with unit directions, and every feature role that
+   the tasks for their class need: a new ``rh:ChestOfDrawers`` must offer what
+   ``rh:open_drawer`` binds), :func:`~ontology.platform_check.check_platform_graph` for
+   robots (a control framework, known component classes, generic frames, regions, a
+   simulation model with both URDF and base link);
 3. HermiT finds the shipped files + the layer + the new file consistent;
 4. HermiT infers nothing new about the shipped individuals, classes and properties with
    the file (:mod:`ontology.shipped_facts`): a layer adds knowledge, it does not change
    what shipped robots can do.  Loading the knowledge base (:func:`load_layered`, every
    command) applies the same rule to the files already in the layer, so that one placed
-   there by hand is refused (:class:`LayerError`) with the file named.
+   there by hand is refused (:class:`LayerError`) with the file named;
+5. the caller's last check passes (the command line: the simulation can build the objects
+   and set up the robots that have a simulation model).
 
-Only then is the Turtle written to ``<layer_dir>/<object>.ttl`` (atomically).  A rejected
+Only then is the Turtle written to ``<layer_dir>/<name>.ttl`` (atomically).  A rejected
 file raises :class:`ExtensionError` with one plain-English message per problem and leaves
-the layer directory exactly as it was (it is not even created).
+the layer directory exactly as it was (it is not even created).  ``robohow kb remove NAME``
+(:func:`remove_entry`) deletes the file of one object or robot again.
 
 The short YAML form
 -------------------
@@ -66,24 +74,18 @@ Unknown keys, missing keys and wrong types are errors naming the key
 from __future__ import annotations
 
 import dataclasses
-import difflib
-import math
 import os
-import re
 import tempfile
-from collections import defaultdict
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Iterable, Iterator, Optional, Sequence
+from typing import Callable, Iterator, Optional, Sequence
 
-from rdflib import OWL, RDF, RDFS, XSD, Graph, Literal, URIRef
-from rdflib.term import Node
+from rdflib import RDF, Graph, URIRef
 
 from controller.documents import DocumentError, read_text
 
 from .kb import (
-    NUMERIC_DATATYPES,
     RH,
     SHIPPED_FILES,
     Document,
@@ -92,46 +94,31 @@ from .kb import (
     KnowledgeBaseError,
     PathLike,
     ReasonerUnavailableError,
-    literal_in_range,
 )
+from .object_check import ObjectChecker, check_object_graph
+from .platform_check import check_platform_graph
 
 __all__ = [
     "AddResult",
     "ExtensionError",
     "LayerError",
-    "add_object",
+    "add_file",
     "check_object_graph",
     "default_layer_dir",
     "layer_files",
     "layer_lock",
-    "layer_objects",
+    "layer_entries",
+    "LayerEntry",
     "load_layered",
-    "remove_object",
+    "remove_entry",
     "yaml_to_turtle",
 ]
 
-UNIT_TOLERANCE = 1e-6           # |norm - 1| allowed for unit vectors
-RESERVED_SCENE_NAMES = ("robot", "world")  # frame prefixes the task language already uses
-
-_OBJECT_NAME = re.compile(r"[a-z][a-z0-9_]*\Z")
-_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
-_CLASS_NAME = re.compile(r"[A-Z][A-Za-z0-9]*\Z")
-
-JOINT_TYPES = (RH.FixedJoint, RH.PrismaticJoint, RH.RevoluteJoint)
-FEATURE_TYPES = (RH.PointFeature, RH.VersorFeature, RH.LineFeature, RH.PlaneFeature)
-_XYZ = (RH.x, RH.y, RH.z)
-_DXYZ = (RH.dx, RH.dy, RH.dz)
-# coordinates each feature type needs, and what its direction is called in messages
-_NAMES = Graph(bind_namespaces="none")  # only for its prefixes, to print names short
-for _prefix, _ns in (("rh", RH), ("xsd", XSD), ("owl", OWL), ("rdf", RDF), ("rdfs", RDFS)):
-    _NAMES.bind(_prefix, _ns)
-_FEATURE_COORDS = {RH.PointFeature: (_XYZ, None), RH.VersorFeature: (_DXYZ, "a versor"),
-                   RH.LineFeature: (_XYZ + _DXYZ, "a line direction"),
-                   RH.PlaneFeature: (_XYZ + _DXYZ, "a plane normal")}
 
 
 class ExtensionError(KnowledgeBaseError):
-    """A file was rejected by :func:`add_object` (or :func:`yaml_to_turtle`).
+    """A file was rejected by :func:`add_file` (or :func:`yaml_to_turtle`), or a name by
+    :func:`remove_entry`.
 
     Attributes
     ----------
@@ -180,12 +167,15 @@ class LayerError(KnowledgeBaseError):
 
 @dataclass(frozen=True)
 class AddResult:
-    """What :func:`add_object` stored.
+    """What :func:`add_file` stored.
 
     Attributes
     ----------
     objects:
-        The names of the objects added (``["bedside_cabinet"]``), sorted.
+        The names of the objects added (``["bedside_cabinet"]``), sorted (empty for a
+        platform file).
+    robots:
+        The names of the robots added (``["tiago_pro"]``), sorted (empty for an object file).
     path:
         The Turtle file written in the layer directory.
     kb:
@@ -193,8 +183,13 @@ class AddResult:
     """
 
     objects: list[str]
+    robots: list[str]
     path: Path
     kb: KnowledgeBase
+
+    @property
+    def names(self) -> list[str]:
+        return self.objects or self.robots
 
 
 # ------------------------------------------------------------------------------------------
@@ -266,11 +261,11 @@ def _check_layer(kb: KnowledgeBase, files: Sequence[Path], *, cache_dir, progres
 
 
 def _removal(files: Sequence[Path]) -> str:
-    """How to remove layer files: ``robohow kb remove NAME`` for a file of one object,
-    else deleting the file."""
+    """How to remove layer files: ``robohow kb remove NAME`` for a file of one object (or
+    robot), else deleting the file."""
     ways = []
     for f in files:
-        names = sorted(layer_objects([f]))
+        names = sorted(layer_entries([f]))
         ways.append(f"robohow kb remove {names[0]} (or delete {f})" if len(names) == 1 else f"delete {f}")
     return f"to remove {'it' if len(files) == 1 else 'them'}: " + "; ".join(ways)
 
@@ -300,441 +295,30 @@ def _yaml_mapping(text: str) -> dict:
     if not isinstance(data, dict):
         from .furniture import TOP_KEYS
 
-        raise ExtensionError(["not an object description: the YAML must be a mapping with the "
-                              f"keys {', '.join(TOP_KEYS)}"])
+        raise ExtensionError(["not a description: the YAML must be a mapping, of an object (keys "
+                              f"{', '.join(TOP_KEYS)}) or of a robot (key robot: ontology/platform_form.py)"])
     return data
 
 
 def yaml_to_turtle(text: str, *, source: str) -> str:
-    """Turn the short YAML description of a piece of furniture (a chest of drawers, a
-    cupboard with a hinged door: :func:`ontology.furniture.read_short_form`) into complete
-    OWL Turtle with its geometry, joints and features (:mod:`ontology.furniture`), in exact
-    decimal arithmetic on the YAML's digits (``0.36 - 0.018 - 0.004 - 0.07`` is written
-    ``0.268``).  ``source`` names the file in the header comment and in errors.  Raises
-    :class:`ExtensionError` listing every problem of the YAML, each naming its key.
+    """Turn a short YAML description into complete OWL Turtle: a piece of furniture (a
+    chest of drawers, a cupboard with a hinged door: :func:`ontology.furniture.read_short_form`)
+    with its geometry, joints and features, in exact decimal arithmetic on the YAML's digits
+    (``0.36 - 0.018 - 0.004 - 0.07`` is written ``0.268``); or a robot (top key ``robot``:
+    :mod:`ontology.platform_form`).  ``source`` names the file in the header comment and in
+    errors.  Raises :class:`ExtensionError` listing every problem of the YAML, each naming
+    its key.
     """
     from .furniture import ShortFormError, short_form_turtle
+    from .platform_form import PlatformFormError, is_platform_form, platform_turtle
 
     try:
-        return short_form_turtle(_yaml_mapping(text), source=source)
-    except ExtensionError as e:
+        data = _yaml_mapping(text)
+        if is_platform_form(data):
+            return platform_turtle(data, source=source)
+        return short_form_turtle(data, source=source)
+    except (ExtensionError, ShortFormError, PlatformFormError) as e:
         raise ExtensionError(e.errors, source=source) from None
-    except ShortFormError as e:
-        raise ExtensionError(e.errors, source=source) from None
-
-
-# ------------------------------------------------------------------------------------------
-# structural checks
-# ------------------------------------------------------------------------------------------
-def check_object_graph(new: Graph, base: KnowledgeBase) -> list[str]:
-    """The structural problems of the objects described in ``new``, one message each.
-
-    ``base`` is the knowledge base the file is added to (shipped files + layer, reasoned):
-    its graph gives the vocabulary (classes, roles, property ranges), the names already
-    taken, and the feature roles the tasks need (``rh:requiresRole``, inferred).  An
-    empty list means the file may go to HermiT.  The rules:
-
-    * at least one ``rh:Object``, named ``rh:<lower_case>``; every subject of the file new
-      to the knowledge base (a file adds, it does not edit); no unknown classes;
-    * ``rh:sceneName``: one, an identifier, not ``robot``/``world``, not another object's;
-    * ``rh:rootLink`` among ``rh:hasLink``; each link of a link class, with a ``rh:linkName``
-      unique within the object; links, joints and features described in the file and
-      listed by their object;
-    * joints: exactly one of ``rh:PrismaticJoint``/``rh:RevoluteJoint``/``rh:FixedJoint``,
-      a unique ``rh:jointName``, parent and child among the object's links, an origin
-      (x y z; rpy default 0); movable ones a unit axis and ``lowerLimit < upperLimit``;
-      the joints make a tree rooted at the root link;
-    * features: one feature type, one known ``rh:FeatureRole``, ``rh:locatedIn`` a link of
-      the object, the coordinates the type needs, unit directions (within 1e-6); at most
-      one feature per role, and exactly one for every role that the tasks for the object's
-      class need (tasks whose ``rh:defaultObject`` is of that class or a superclass of it;
-      roles that the task's ``rh:usesObject`` objects play excepted);
-    * literals in the declared range of their property (numbers ``xsd:decimal``, not
-      ``2e-1``), IRIs for object properties.
-    """
-    return _Checker(new, base.graph).run()
-
-
-class _Checker:
-    """One pass of :func:`check_object_graph` over a new graph ``g`` against ``base``."""
-
-    def __init__(self, g: Graph, base: Graph):
-        self.g, self.base = g, base
-        self.errors: list[str] = []
-        both = (base, g)
-        self.classes = {c for gr in both for c in gr.subjects(RDF.type, OWL.Class)
-                        if isinstance(c, URIRef)}
-        self.supers: dict[Node, set[Node]] = defaultdict(set)
-        for gr in both:
-            for c, d in gr.subject_objects(RDFS.subClassOf):
-                if isinstance(c, URIRef) and isinstance(d, URIRef):
-                    self.supers[c].add(d)
-        self.roles = {r for gr in both for r in gr.subjects(RDF.type, RH.FeatureRole)}
-        self.ranges = {p: r for p, r in base.subject_objects(RDFS.range) if isinstance(r, URIRef)}
-        self.object_props = set(base.subjects(RDF.type, OWL.ObjectProperty))
-        self.data_props = set(base.subjects(RDF.type, OWL.DatatypeProperty))
-        self._up: dict[Node, set[Node]] = {}
-
-    # --- helpers -------------------------------------------------------------------------
-    def err(self, message: str) -> None:
-        self.errors.append(message)
-
-    def short(self, node: Node) -> str:
-        """``rh:chest_body``, ``xsd:decimal``, ``"2e-1"^^xsd:double``."""
-        if isinstance(node, (URIRef, Literal)):
-            return node.n3(_NAMES.namespace_manager)
-        return str(node)
-
-    def shorts(self, nodes: Iterable[Node]) -> str:
-        return ", ".join(sorted(self.short(n) for n in nodes))
-
-    def up(self, c: Node) -> set[Node]:
-        """``c`` and all its named superclasses (base + new graph)."""
-        if c not in self._up:
-            seen, todo = {c}, [c]
-            while todo:
-                for d in self.supers.get(todo.pop(), ()):
-                    if d not in seen:
-                        seen.add(d)
-                        todo.append(d)
-            self._up[c] = seen
-        return self._up[c]
-
-    def is_a(self, individual: Node, cls: Node, graph: Optional[Graph] = None) -> bool:
-        gr = self.g if graph is None else graph
-        return any(cls in self.up(t) for t in gr.objects(individual, RDF.type))
-
-    def one(self, s: Node, p: URIRef, *, required: bool = True) -> Optional[Node]:
-        values = sorted(set(self.g.objects(s, p)), key=str)
-        if not values:
-            if required:
-                self.err(f"{self.short(s)}: {self.short(p)} missing")
-            return None
-        if len(values) > 1:
-            self.err(f"{self.short(s)}: {len(values)} values for {self.short(p)} "
-                     f"({', '.join(self.short(v) for v in values)}), one expected")
-            return None
-        return values[0]
-
-    def number(self, s: Node, p: URIRef, *, required: bool = True) -> Optional[float]:
-        """The numeric value of ``s p``; ill-typed literals are reported by :meth:`literals`."""
-        v = self.one(s, p, required=required)
-        if v is None:
-            return None
-        if isinstance(v, Literal) and v.datatype in NUMERIC_DATATYPES and v.ill_typed is not True:
-            return float(v.toPython())
-        if p not in self.ranges:  # no declared range: nobody else reports it
-            self.err(f"{self.short(s)} {self.short(p)} {self.short(v)}: not a number")
-        return None
-
-    def unit_vector(self, s: Node, what: str) -> None:
-        """dx dy dz of ``s`` present and of unit norm (``what``: 'a versor', ...)."""
-        d = [self.number(s, p) for p in _DXYZ]
-        if None in d:
-            return
-        norm = math.sqrt(sum(c * c for c in d))
-        if abs(norm - 1.0) > UNIT_TOLERANCE:
-            self.err(f"{self.short(s)}: {what} must have unit norm, this one has norm {norm:.6g} "
-                     f"(dx dy dz = {' '.join(f'{c:g}' for c in d)})")
-
-    def did_you_mean(self, node: Node, candidates: Iterable[Node]) -> str:
-        names = {self.short(c): c for c in candidates}
-        close = difflib.get_close_matches(self.short(node), list(names), n=1, cutoff=0.7)
-        return f"; did you mean {close[0]}?" if close else ""
-
-    # --- the checks ----------------------------------------------------------------------
-    def run(self) -> list[str]:
-        objects = sorted((s for s in set(self.g.subjects(RDF.type, None))
-                          if isinstance(s, URIRef) and self.is_a(s, RH.Object)), key=str)
-        self.literals()
-        self.new_names(objects)
-        if not objects:
-            self.err("the file describes no rh:Object (an individual whose class is rh:Object "
-                     "or a subclass, such as rh:ChestOfDrawers)")
-        owned: set[Node] = set()
-        scene_names: dict[str, Node] = {str(n): o for o, n in self.base.subject_objects(RH.sceneName)}
-        for obj in objects:
-            owned |= self.check_object(obj, scene_names)
-        self.unknown_classes(skip=owned)
-        if objects:  # without one, every part is an orphan: the message above says it all
-            self.orphans(owned | set(objects))
-        return list(dict.fromkeys(self.errors))  # one message per problem, in order
-
-    def parts(self, obj: Node) -> set[Node]:
-        """The links, joints and features the new graph lists for ``obj``."""
-        return {v for p in (RH.hasLink, RH.rootLink, RH.hasJoint, RH.hasFeature)
-                for v in self.g.objects(obj, p)}
-
-    def literals(self) -> None:
-        """Numbers must be xsd:decimal-compatible (and so on: every declared data range)."""
-        for s, p, o in sorted(self.g, key=lambda t: tuple(map(str, t))):
-            if p in self.object_props and isinstance(o, Literal):
-                self.err(f"{self.short(s)} {self.short(p)} {self.short(o)}: must be an IRI "
-                         "(rh:name), not a literal")
-            if not isinstance(o, Literal) or p not in self.data_props or p not in self.ranges:
-                continue
-            rng = self.ranges[p]
-            if not literal_in_range(o, rng):
-                hint = (" (write 0.2, not 2e-1: OWL keeps xsd:double apart from xsd:decimal)"
-                        if o.datatype in (XSD.double, XSD.float) and rng == XSD.decimal else "")
-                self.err(f"{self.short(s)} {self.short(p)} {self.short(o)}: not an "
-                         f"{self.short(rng)}{hint}")
-
-    def new_names(self, objects: list[URIRef]) -> None:
-        """Everything the file describes must be new: it adds to the KB, it does not edit it."""
-        taken = sorted((s for s in set(self.g.subjects()) if isinstance(s, URIRef)
-                        and (s, None, None) in self.base
-                        and (s, RDF.type, OWL.Ontology) not in self.g), key=str)
-        covered: set[Node] = set()
-        for obj in objects:
-            if obj in taken:
-                self.err(f"{self.short(obj)}: an object of this name is already in the knowledge "
-                         "base; pick a new name (or remove the stored file to replace it)")
-                covered |= {obj} | self.parts(obj)
-        rest = [s for s in taken if s not in covered]
-        if rest:
-            shown = ", ".join(self.short(s) for s in rest[:6])
-            more = f" and {len(rest) - 6} more" if len(rest) > 6 else ""
-            self.err(f"{shown}{more}: {'this name is' if len(rest) == 1 else 'these names are'} "
-                     "already used in the knowledge base; a new file must use new names")
-
-    def check_object(self, obj: URIRef, scene_names: dict[str, Node]) -> set[Node]:
-        """Check one object; return its links, joints and features."""
-        name = self.short(obj)
-        if not str(obj).startswith(str(RH)) or not _OBJECT_NAME.match(str(obj)[len(str(RH)):]):
-            self.err(f"{name}: an object's name must be rh:<lower_case_name> (a-z, 0-9, _), "
-                     "the name used on the command line")
-        scene = self.one(obj, RH.sceneName)
-        if scene is not None:
-            s = str(scene)
-            if not _IDENTIFIER.match(s):
-                self.err(f"{name}: rh:sceneName {s!r} is not an identifier (letters, digits, _)")
-            elif s in RESERVED_SCENE_NAMES:
-                self.err(f"{name}: rh:sceneName {s!r} is reserved (task programs use "
-                         f"{'/'.join(RESERVED_SCENE_NAMES)} frames)")
-            elif s in scene_names and scene_names[s] != obj:
-                self.err(f"{name}: rh:sceneName {s!r} is already used by {self.short(scene_names[s])}")
-            else:
-                scene_names[s] = obj
-
-        links = self.members(obj, "link", RH.hasLink, RH.rootLink)
-        joints = self.members(obj, "joint", RH.hasJoint)
-        features = self.members(obj, "feature", RH.hasFeature)
-        if not links:
-            self.err(f"{name}: no links (rh:hasLink)")
-        root = self.one(obj, RH.rootLink)
-        if root is not None and root not in set(self.g.objects(obj, RH.hasLink)):
-            self.err(f"{name}: its rh:rootLink {self.short(root)} is not among its rh:hasLink")
-        for holder in sorted({obj, *links}, key=str):
-            for part in self.g.objects(holder, RH.hasPart):
-                if part not in links:
-                    self.err(f"{self.short(holder)}: rh:hasPart {self.short(part)} is not a link "
-                             f"of {name} (rh:hasLink)")
-
-        self.check_links(obj, links)
-        children = self.check_joints(obj, links, joints)
-        if root is not None:
-            self.check_tree(obj, root, links, children)
-        self.check_features(obj, links, features)
-        self.required_roles(obj, features)
-        return links | joints | features
-
-    def members(self, obj: URIRef, kind: str, *props: URIRef) -> set[Node]:
-        """The object's links / joints / features that this file describes (others reported)."""
-        out = set()
-        for m in sorted({m for p in props for m in self.g.objects(obj, p)}, key=str):
-            if (m, RDF.type, None) in self.g:
-                out.add(m)
-            else:
-                self.err(f"{self.short(m)}: listed as a {kind} of {self.short(obj)} but not "
-                         "described in this file (it needs at least its class)")
-        return out
-
-    def check_links(self, obj: URIRef, links: set[Node]) -> None:
-        names: dict[str, Node] = {}
-        for link in sorted(links, key=str):
-            if not (self.is_a(link, RH.ObjectPart) or self.is_a(link, RH.ReferenceFrame)):
-                self.err(f"{self.short(link)}: a link needs a link class, a subclass of rh:ObjectPart "
-                         "(rh:Body, rh:Drawer, rh:Handle, ...) or rh:ReferenceFrame")
-            ln = self.one(link, RH.linkName)
-            if ln is None:
-                continue
-            s = str(ln)
-            if not _IDENTIFIER.match(s):
-                self.err(f"{self.short(link)}: rh:linkName {s!r} is not an identifier (letters, digits, _)")
-            elif s in names:
-                self.err(f"{self.short(link)}: rh:linkName {s!r} is also the name of "
-                         f"{self.short(names[s])}; link names must be unique within {self.short(obj)}")
-            else:
-                names[s] = link
-
-    def kinds(self, node: Node, what: str, known_types: Sequence[Node], generic: Node) -> set[Node]:
-        """The types of ``node`` among ``known_types`` (a joint's, a feature's), with an error
-        for an unknown type, for none and for more than one."""
-        known = self.shorts(known_types)
-        n = self.short(node)
-        types = set(self.g.objects(node, RDF.type)) - {OWL.NamedIndividual, generic}
-        kinds = types & set(known_types)
-        for t in sorted(types - kinds, key=str):
-            self.err(f"{n}: {what} type {self.short(t)} unknown (known: {known})"
-                     f"{self.did_you_mean(t, known_types)}")
-        if not types:
-            self.err(f"{n}: no {what} type (known: {known})")
-        elif len(kinds) > 1:
-            self.err(f"{n}: {len(kinds)} {what} types ({self.shorts(kinds)}); a {what} has exactly one")
-        return kinds
-
-    def check_joints(self, obj: URIRef, links: set[Node], joints: set[Node]) -> dict[Node, list[Node]]:
-        """Check the joints; return ``{child link: [joints]}`` for the tree check."""
-        children: dict[Node, list[Node]] = defaultdict(list)
-        names: dict[str, Node] = {}
-        for joint in sorted(joints, key=str):
-            j = self.short(joint)
-            kinds = self.kinds(joint, "joint", JOINT_TYPES, RH.Joint)
-            jn = self.one(joint, RH.jointName)
-            if jn is not None:
-                if str(jn) in names:
-                    self.err(f"{j}: rh:jointName {str(jn)!r} is also the name of "
-                             f"{self.short(names[str(jn)])}; joint names must be unique within "
-                             f"{self.short(obj)}")
-                names[str(jn)] = joint
-            parent, child = self.one(joint, RH.parentLink), self.one(joint, RH.childLink)
-            for role, link in (("parent", parent), ("child", child)):
-                if link is not None and link not in links:
-                    self.err(f"{j}: its {role} link {self.short(link)} is not a link of {self.short(obj)}")
-            if parent is not None and parent == child:
-                self.err(f"{j}: parent and child are the same link {self.short(parent)}")
-            if child is not None:
-                children[child].append(joint)
-            for p in _XYZ:
-                self.number(joint, p)
-            for p in (RH.roll, RH.pitch, RH.yaw):
-                self.number(joint, p, required=False)  # URDF default: 0
-            if kinds and kinds <= {RH.PrismaticJoint, RH.RevoluteJoint}:
-                self.unit_vector(joint, "a joint axis")
-                lo, hi = self.number(joint, RH.lowerLimit), self.number(joint, RH.upperLimit)
-                if lo is not None and hi is not None and not lo < hi:
-                    self.err(f"{j}: rh:lowerLimit {lo:g} must be less than rh:upperLimit {hi:g}")
-                self.number(joint, RH.resistance, required=False)
-        return children
-
-    def check_tree(self, obj: URIRef, root: Node, links: set[Node],
-                   children: dict[Node, list[Node]]) -> None:
-        """The joints make a tree over the links, rooted at the root link."""
-        ok = True
-        for link in sorted(links, key=str):
-            parents = children.get(link, [])
-            if link == root and parents:
-                self.err(f"{self.short(link)}: the root link of {self.short(obj)} is the child of "
-                         f"{self.shorts(parents)}; the root has no parent joint")
-                ok = False
-            elif link != root and len(parents) != 1:
-                held = f"{len(parents)} joints ({self.shorts(parents)})" if parents else "no joint"
-                self.err(f"{self.short(link)}: the child of {held}; every link but the root "
-                         "needs exactly one joint from its parent")
-                ok = False
-        if not ok:
-            return
-        reached, todo = {root}, [root]
-        edges = defaultdict(list)
-        for child in links - {root}:
-            edges[self.g.value(children[child][0], RH.parentLink)].append(child)
-        while todo:
-            for c in edges.get(todo.pop(), ()):
-                if c not in reached:
-                    reached.add(c)
-                    todo.append(c)
-        for link in sorted(links - reached, key=str):
-            self.err(f"{self.short(link)}: not connected to the root link {self.short(root)} by joints")
-
-    def check_features(self, obj: URIRef, links: set[Node], features: set[Node]) -> None:
-        for feature in sorted(features, key=str):
-            f = self.short(feature)
-            kinds = self.kinds(feature, "feature", FEATURE_TYPES, RH.GeometricFeature)
-            role = self.one(feature, RH.hasRole)
-            if role is not None and role not in self.roles:
-                self.err(f"{f}: rh:hasRole {self.short(role)} is not a known rh:FeatureRole"
-                         f"{self.did_you_mean(role, self.roles)}")
-            where = self.one(feature, RH.locatedIn)
-            if where is not None and where not in links:
-                self.err(f"{f}: rh:locatedIn {self.short(where)} is not a link of {self.short(obj)}")
-            if len(kinds) == 1:
-                (kind,) = kinds
-                coords, direction = _FEATURE_COORDS[kind]
-                for p in coords:
-                    if direction is None or p not in _DXYZ:
-                        self.number(feature, p)
-                if direction is not None:
-                    self.unit_vector(feature, direction)
-
-    def required_roles(self, obj: URIRef, features: set[Node]) -> None:
-        """One feature per role (per part, for features rh:ofPart a part of the object), and
-        every role the tasks for the object's class need (for its rh:defaultPart)."""
-        players: dict[tuple, list[Node]] = defaultdict(list)
-        parts = set(self.g.objects(obj, RH.hasLink))
-        default = self.one(obj, RH.defaultPart, required=False)
-        if default is not None and default not in parts:
-            self.err(f"{self.short(obj)}: rh:defaultPart {self.short(default)} is not a part of it")
-        for feature in features:
-            part = self.one(feature, RH.ofPart, required=False)
-            if part is not None and part not in parts:
-                self.err(f"{self.short(feature)}: rh:ofPart {self.short(part)} is not a part of {self.short(obj)}")
-            for role in self.g.objects(feature, RH.hasRole):
-                players[(role, part)].append(feature)
-        owned = {part for (_, part) in players if part is not None}
-        if owned and default is None:
-            self.err(f"{self.short(obj)}: its features belong to parts ({self.shorts(owned)}): "
-                     "give it an rh:defaultPart, the one tasks act on")
-        for (role, part), fs in sorted(players.items(), key=lambda kv: (str(kv[0][0]), str(kv[0][1]))):
-            if len(fs) > 1:
-                where = f" of {self.short(part)}" if part is not None else ""
-                self.err(f"{self.short(obj)}: {len(fs)} features{where} play {self.short(role)} "
-                         f"({self.shorts(fs)}); an object has at most one feature per role (and part)")
-        bound = {role for (role, part) in players if part in (None, default)}
-        for role, task, cls in self.needed_roles(obj):
-            if role not in bound:
-                self.err(f"{self.short(obj)}: no feature plays {self.short(role)}, which "
-                         f"{self.short(task)} needs (the task for {self.short(cls)} objects)")
-
-    def needed_roles(self, obj: URIRef) -> list[tuple[Node, Node, Node]]:
-        """``(role, task, class)``: feature roles of the tasks whose default object has the
-        new object's class (or a superclass of it), less those the task's other objects play."""
-        b, out = self.base, []
-        for task, default in sorted(b.subject_objects(RH.defaultObject), key=str):
-            for cls in self.specific_classes(default):
-                if not self.is_a(obj, cls):
-                    continue
-                others = {b.value(f, RH.hasRole) for o in b.objects(task, RH.usesObject)
-                          for f in b.objects(o, RH.hasFeature)}
-                for role in sorted(set(b.objects(task, RH.requiresRole)), key=str):
-                    if (role, RDF.type, RH.FeatureRole) in b and role not in others:
-                        out.append((role, task, cls))
-        return list(dict.fromkeys(out))
-
-    def specific_classes(self, individual: Node) -> list[Node]:
-        """The most specific named, non-defined object classes of a base individual
-        (``rh:ChestOfDrawers`` for the chest, not ``rh:Furniture`` nor ``rh:PullOpenable``)."""
-        types = {t for t in self.base.objects(individual, RDF.type)
-                 if isinstance(t, URIRef) and RH.Object in self.up(t) and t != RH.Object
-                 and (t, OWL.equivalentClass, None) not in self.base}
-        return sorted((t for t in types if not any(u != t and t in self.up(u) for u in types)), key=str)
-
-    def unknown_classes(self, *, skip: set[Node]) -> None:
-        for s, t in sorted(self.g.subject_objects(RDF.type), key=str):
-            if s in skip or not isinstance(t, URIRef):
-                continue
-            if str(t).startswith((str(OWL), str(RDFS), str(RDF))) or t in self.classes:
-                continue
-            self.err(f"{self.short(s)}: class {self.short(t)} unknown (not in the knowledge base, "
-                     f"not declared in this file){self.did_you_mean(t, self.classes)}")
-
-    def orphans(self, owned: set[Node]) -> None:
-        """Links, joints and features must belong to an object (likely a missing rh:has...)."""
-        for kind, cls, prop in (("link", RH.Link, "rh:hasLink"), ("joint", RH.Joint, "rh:hasJoint"),
-                                ("feature", RH.GeometricFeature, "rh:hasFeature")):
-            for s in sorted(set(self.g.subjects(RDF.type, None)), key=str):
-                if s not in owned and isinstance(s, URIRef) and self.is_a(s, cls):
-                    self.err(f"{self.short(s)}: a {kind} that no object of this file lists ({prop})")
 
 
 # ------------------------------------------------------------------------------------------
@@ -782,32 +366,37 @@ def _to_turtle(path: Path) -> tuple[str, Graph]:
     return text, g
 
 
-def _object_names(g: Graph, base: KnowledgeBase) -> list[str]:
-    checker = _Checker(g, base.graph)
-    return sorted(KnowledgeBase.name(s) for s in set(g.subjects(RDF.type, None))
-                  if isinstance(s, URIRef) and checker.is_a(s, RH.Object))
+def _described(g: Graph, base: KnowledgeBase) -> tuple[list[str], list[str]]:
+    """The names of the objects and of the robots that ``g`` describes."""
+    checker = ObjectChecker(g, base.graph)
+    return ([KnowledgeBase.name(s) for s in checker.individuals_of(RH.Object)],
+            [KnowledgeBase.name(s) for s in checker.individuals_of(RH.Platform)])
 
 
-def add_object(path: PathLike, *, layer_dir: Optional[PathLike] = None,
-               cache_dir: Optional[PathLike] = None,
-               check: Optional[Callable[[KnowledgeBase, list[str]], list[str]]] = None) -> AddResult:
-    """Check the object description ``path`` and store it in the user layer.
+def add_file(path: PathLike, *, layer_dir: Optional[PathLike] = None,
+             cache_dir: Optional[PathLike] = None,
+             check: Optional[Callable[[KnowledgeBase, AddResult], list[str]]] = None) -> AddResult:
+    """Check the description of new objects, or of new robots, in ``path`` and store it in
+    the user layer.
 
-    ``path``: Turtle (``.ttl``), RDF/XML (``.owl``/``.rdf``) or the short YAML form
-    (``.yaml``/``.yml``).  ``layer_dir`` defaults to :func:`default_layer_dir`,
-    ``cache_dir`` (HermiT's results) to :func:`ontology.kb.default_cache_dir`.
+    ``path``: Turtle (``.ttl``), RDF/XML (``.owl``/``.rdf``) or the short YAML forms
+    (``.yaml``/``.yml``: furniture, :mod:`ontology.furniture`; a robot,
+    :mod:`ontology.platform_form`).  ``layer_dir`` defaults to :func:`default_layer_dir`,
+    ``cache_dir`` (HermiT's results) to :func:`ontology.kb.default_cache_dir`.  A file
+    describes objects or robots (``rh:Platform``), not both.
 
-    The file is parsed, checked by :func:`check_object_graph` against the shipped files +
+    The file is parsed, checked by :func:`~ontology.object_check.check_object_graph` (or
+    :func:`~ontology.platform_check.check_platform_graph`) against the shipped files +
     the layer, and reasoned over by HermiT together with them (from memory: nothing is
     written for a rejected file); HermiT's facts about shipped terms must not change
     (:mod:`ontology.shipped_facts`).  Only then is its Turtle written to
-    ``<layer_dir>/<object>.ttl`` (a temporary file in the same directory, then
+    ``<layer_dir>/<name>.ttl`` (a temporary file in the same directory, then
     ``os.replace``), under the layer's lock (:func:`layer_lock`); if another change of
     the layer happened during the checks, they are done again under the lock, so that
     two concurrent adds of one name (or of one scene name) cannot both be stored.
-    ``check(kb, objects)``, when given, is a last check on the
-    reasoned knowledge base with the new objects (the command line makes sure the
-    simulation can build them); the problems it returns reject the file too.  Raises
+    ``check(kb, result)``, when given, is a last check on the reasoned knowledge base with
+    what the file adds (the command line makes sure the simulation can build the objects
+    and set up the robots); the problems it returns reject the file too.  Raises
     :class:`ExtensionError` before anything is written (also for a layer path that is not
     a writable directory); :class:`~ontology.kb.ReasonerUnavailableError` without Java,
     :class:`~ontology.kb.KnowledgeBaseError` when the layer's existing files are broken.
@@ -821,28 +410,31 @@ def add_object(path: PathLike, *, layer_dir: Optional[PathLike] = None,
     # checked first without the lock (a rejected file does not even create the layer),
     # then, if the layer changed meanwhile, again under it: the checks see what is written
     seen = _layer_state(layer)
-    kb, names, target = _checked(source, text, graph, layer, cache_dir=cache_dir, check=check)
+    result = _checked(source, text, graph, layer, cache_dir=cache_dir, check=check)
     with layer_lock(layer):
         if _layer_state(layer) != seen:
-            kb, names, target = _checked(source, text, graph, layer, cache_dir=cache_dir, check=check)
+            result = _checked(source, text, graph, layer, cache_dir=cache_dir, check=check)
         from .shipped_facts import record_verdict
 
-        record_verdict(kb)  # the layer's next load need not compare again
-        _write_atomically(target, text)
+        record_verdict(result.kb)  # the layer's next load need not compare again
+        _write_atomically(result.path, text)
     # the graph is the one HermiT just produced; only the file list changes
-    kb = dataclasses.replace(kb, paths=tuple([*SHIPPED_FILES, *layer_files(layer)]))
-    return AddResult(objects=names, path=target, kb=kb)
+    kb = dataclasses.replace(result.kb, paths=tuple([*SHIPPED_FILES, *layer_files(layer)]))
+    return dataclasses.replace(result, kb=kb)
 
 
-def _checked(source: Path, text: str, graph: Graph, layer: Path, *, cache_dir,
-             check) -> tuple[KnowledgeBase, list[str], Path]:
-    """Every check of :func:`add_object` against the layer as it is now; returns the
-    reasoned knowledge base with the file, the new objects and the file to write."""
+def _checked(source: Path, text: str, graph: Graph, layer: Path, *, cache_dir, check) -> AddResult:
+    """Every check of :func:`add_file` against the layer as it is now; returns what would
+    be stored (the reasoned knowledge base with the file, the names, the file to write)."""
     existing = layer_files(layer)
     base = load_layered(layer, cache_dir=cache_dir)  # LayerError for a hand-placed file
 
-    errors = check_object_graph(graph, base)
-    names = _object_names(graph, base)
+    objects, robots = _described(graph, base)
+    if objects and robots:
+        raise ExtensionError([f"the file describes objects ({', '.join(objects)}) and robots "
+                              f"({', '.join(robots)}): add them in separate files"], source=str(source))
+    errors = check_platform_graph(graph, base) if robots else check_object_graph(graph, base)
+    names = objects or robots
     target = layer / f"{names[0]}.ttl" if names else None
     if target is not None and target.exists() and not errors:  # e.g. a hand-made layer file
         errors.append(f"{target}: the layer already has a file of this name; remove it first "
@@ -865,11 +457,12 @@ def _checked(source: Path, text: str, graph: Graph, layer: Path, *, cache_dir,
     changes = _shipped_changes_of(kb, graph, cache_dir=cache_dir)
     if changes:
         raise ExtensionError(changes, source=str(source))
+    result = AddResult(objects=objects, robots=robots, path=target, kb=kb)
     if check is not None:
-        problems = check(kb, names)
+        problems = check(kb, result)
         if problems:
             raise ExtensionError(problems, source=str(source))
-    return kb, names, target
+    return result
 
 
 LOCK_NAME = ".lock"
@@ -956,18 +549,18 @@ def _write_atomically(target: Path, text: str) -> None:
         raise
 
 
-def remove_object(name: str, *, layer_dir: Optional[PathLike] = None,
-                  cache_dir: Optional[PathLike] = None) -> Path:
-    """Remove the object ``name`` from the user layer: delete the layer file that describes
-    it, and return its path.
+def remove_entry(name: str, *, layer_dir: Optional[PathLike] = None,
+                 cache_dir: Optional[PathLike] = None) -> LayerEntry:
+    """Remove the object or robot ``name`` from the user layer: delete the layer file that
+    describes it, and return what it was.
 
-    Refused (:class:`ExtensionError`, nothing deleted) for an object that is not in the
-    layer (a shipped one, or an unknown name), for a file that describes other objects
-    too, and when the rest of the layer needs the file (another layer file uses a class or
-    individual it declares: the remaining files must load and be consistent without it).
-    The checks and the deletion are done under the layer's lock (:func:`layer_lock`).
-    The file may be one that changes shipped facts (placed in the layer by hand): removing
-    it is how such a layer is repaired.
+    Refused (:class:`ExtensionError`, nothing deleted) for a name that is not in the layer
+    (a shipped one, or an unknown name), for a file that describes others too, and when
+    the rest of the layer needs the file (another layer file uses a class or individual it
+    declares: the remaining files must load and be consistent without it).  The checks and
+    the deletion are done under the layer's lock (:func:`layer_lock`).  The file may be one
+    that changes shipped facts (placed in the layer by hand): removing it is how such a
+    layer is repaired.
     """
     layer = Path(layer_dir) if layer_dir is not None else default_layer_dir()
     if not layer.is_dir():
@@ -976,62 +569,70 @@ def remove_object(name: str, *, layer_dir: Optional[PathLike] = None,
         return _remove_checked(name, layer, cache_dir=cache_dir)
 
 
-def _remove_checked(name: str, layer: Path, *, cache_dir) -> Path:
-    """:func:`remove_object`'s checks and the deletion (under the layer's lock)."""
-    iri = RH[name]
+def _remove_checked(name: str, layer: Path, *, cache_dir) -> LayerEntry:
+    """:func:`remove_entry`'s checks and the deletion (under the layer's lock)."""
     files = layer_files(layer)
-    owner, others = None, []
-    for path in files:
-        g = Graph()
+    for path in files:  # a file that does not parse cannot be matched: say so
         try:
-            g.parse(str(path), format="turtle")
+            Graph().parse(str(path), format="turtle")
         except Exception as e:
             raise ExtensionError([f"{path}: not valid Turtle: {_parse_error(e)}"], source=name) from None
-        if (iri, RDF.type, None) in g and (iri, RH.sceneName, None) in g:
-            owner = (path, g)
-        else:
-            others.append(path)
-    if owner is None:
+    entries = layer_entries(files)
+    entry = entries.get(name)
+    if entry is None:
         shipped = KnowledgeBase.load(list(SHIPPED_FILES), cache_dir=cache_dir)
-        where = "is shipped with robohow, not in the user layer" if name in shipped.objects() else \
-            "is not an object of the user layer"
-        known = ", ".join(sorted(layer_objects(files))) or "none"
-        raise ExtensionError([f"{name} {where} ({layer}; its objects: {known})"], source=name)
-    path, g = owner
-    described = sorted(KnowledgeBase.name(s) for s in set(g.subjects(RH.sceneName, None)))
+        where = ("is shipped with robohow, not in the user layer" if name in (*shipped.objects(), *shipped.robots())
+                 else "is neither an object nor a robot of the user layer")
+        known = ", ".join(f"{n} ({e.kind})" for n, e in sorted(entries.items())) or "none"
+        raise ExtensionError([f"{name} {where} ({layer}; it holds: {known})"], source=name)
+    described = sorted(n for n, e in entries.items() if e.path == entry.path)
     if described != [name]:
-        raise ExtensionError([f"{path} describes {', '.join(described)}: remove the file by hand "
+        raise ExtensionError([f"{entry.path} describes {', '.join(described)}: remove the file by hand "
                               "to remove them all"], source=name)
+    others = [f for f in files if f != entry.path]
     if others:  # what stays must stand on its own
+        g = Graph().parse(str(entry.path), format="turtle")
         declared = {s for s in g.subjects() if isinstance(s, URIRef)}
         for other in others:
             og = Graph().parse(str(other), format="turtle")
             used = {o for o in og.objects() if o in declared} | {p for p in og.predicates() if p in declared}
             if used:
                 raise ExtensionError([f"{other.name} uses {', '.join(sorted(KnowledgeBase.name(u) for u in used))}, "
-                                      f"declared in {path.name}: remove it first"], source=name)
+                                      f"declared in {entry.path.name}: remove it first"], source=name)
         try:
             KnowledgeBase.load([*SHIPPED_FILES, *others], cache_dir=cache_dir)
         except ReasonerUnavailableError:
             raise
         except KnowledgeBaseError as e:
-            raise ExtensionError([f"the rest of the layer needs {path.name}: without it, {e}"],
+            raise ExtensionError([f"the rest of the layer needs {entry.path.name}: without it, {e}"],
                                  source=name) from None
-    path.unlink()
-    return path
+    entry.path.unlink()
+    return entry
 
 
-def layer_objects(files: Sequence[Path]) -> dict[str, Path]:
-    """Object name -> the layer file that describes it (files that do not parse are skipped:
-    loading the knowledge base reports them)."""
-    out: dict[str, Path] = {}
+@dataclass(frozen=True)
+class LayerEntry:
+    """An object or a robot of the user layer: ``kind`` is ``"object"`` or ``"robot"``."""
+
+    name: str
+    kind: str
+    path: Path
+
+
+def layer_entries(files: Sequence[Path]) -> dict[str, LayerEntry]:
+    """Name -> the object (an individual with an rh:sceneName) or robot (an rh:Platform)
+    a layer file describes, and the file (files that do not parse are skipped: loading the
+    knowledge base reports them)."""
+    out: dict[str, LayerEntry] = {}
     for path in files:
         g = Graph()
         try:
             g.parse(str(path), format="turtle")
         except Exception:
             continue
-        for s in set(g.subjects(RH.sceneName, None)):
-            if isinstance(s, URIRef):
-                out[KnowledgeBase.name(s)] = path
+        for kind, subjects in (("object", g.subjects(RH.sceneName, None)),
+                               ("robot", g.subjects(RDF.type, RH.Platform))):
+            for s in set(subjects):
+                if isinstance(s, URIRef):
+                    out[KnowledgeBase.name(s)] = LayerEntry(KnowledgeBase.name(s), kind, path)
     return out

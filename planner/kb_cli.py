@@ -102,7 +102,7 @@ def cmd_kb_list(args) -> int:
 def _listing(kb, what: str) -> list[dict]:
     from rdflib import RDF, RDFS
 
-    from ontology.kb import RH, SHIPPED_FILES
+    from ontology.kb import RH
 
     g = kb.graph
 
@@ -111,13 +111,12 @@ def _listing(kb, what: str) -> list[dict]:
 
     if what == "robots":
         simulated = simulated_robots(kb)
-        layer_of = _platform_layers(kb, {p.resolve() for p in SHIPPED_FILES})
+        layer_of = _layer_of(kb, "robot")
         return [{"name": n, "label": label(kb.iri(n)), "simulated": n in simulated,
                  "layer": layer_of.get(n, "shipped"),
                  "capabilities": kb.capabilities(n)} for n in kb.robots()]
     if what == "objects":
-        shipped = {p.resolve() for p in SHIPPED_FILES}
-        layer_of = _object_layers(kb, shipped)
+        layer_of = _layer_of(kb, "object")
         rows = []
         for n in kb.objects():
             node = kb.iri(n)
@@ -145,30 +144,15 @@ def _most_specific(g, classes: list) -> list:
     return sorted((c for c in classes if not any(c in supers[d] for d in classes if d != c)), key=str)
 
 
-def _platform_layers(kb, shipped: set) -> dict[str, str]:
-    """Robot name -> the user-layer file that describes it (shipped robots are absent)."""
-    from rdflib import RDF, Graph
+def _layer_of(kb, kind: str) -> dict[str, str]:
+    """Object (``kind="object"``) or robot name -> the user-layer file that describes it
+    (shipped ones are absent)."""
+    from ontology.extension import layer_entries
+    from ontology.kb import SHIPPED_FILES
 
-    from ontology.kb import RH
-
-    out = {}
-    for path in (p for p in kb.paths if p.resolve() not in shipped):
-        g = Graph()
-        try:
-            g.parse(str(path), format="turtle")
-        except Exception:
-            continue
-        for s in set(g.subjects(RDF.type, RH.Platform)):
-            out[kb.name(s)] = str(path)
-    return out
-
-
-def _object_layers(kb, shipped: set) -> dict[str, str]:
-    """Object name -> the user-layer file that describes it (shipped objects are absent)."""
-    from ontology.extension import layer_objects
-
-    return {name: str(path) for name, path in
-            layer_objects([p for p in kb.paths if p.resolve() not in shipped]).items()}
+    shipped = {p.resolve() for p in SHIPPED_FILES}
+    entries = layer_entries([p for p in kb.paths if p.resolve() not in shipped])
+    return {name: str(e.path) for name, e in entries.items() if e.kind == kind}
 
 
 class QueryTimeout(BaseException):
@@ -289,12 +273,12 @@ class _time_limit:
 @interruptible
 def cmd_kb_add(args) -> int:
     from knowledge.reasoner import Reasoner
-    from ontology.extension import ExtensionError, add_object
+    from ontology.extension import ExtensionError, add_file
     from ontology.kb import KnowledgeBaseError
 
     path = Path(args.file)
     try:
-        result = add_object(path, layer_dir=layer_dir(args), check=_buildable)
+        result = add_file(path, layer_dir=layer_dir(args), check=_usable)
     except ExtensionError as exc:
         _err(f"{path}: rejected, the knowledge base is unchanged:")
         for e in exc.errors:
@@ -302,9 +286,14 @@ def cmd_kb_add(args) -> int:
         return EXIT_BAD_INPUT
     except (KnowledgeBaseError, OSError) as exc:  # no Java, a broken layer file, a full disk
         raise CommandError(f"{path}: not added: {exc}") from None
-    print(f"added {', '.join(result.objects)} to the user knowledge base ({result.path})")
+    kind = "robot" if result.robots else "object"
+    print(f"added {kind}{'s' if len(result.names) > 1 else ''} {', '.join(result.names)} "
+          f"to the user knowledge base ({result.path})")
     try:
-        _print_what_is_feasible(Reasoner(result.kb), result.objects)
+        if result.robots:
+            _print_what_robots_can_do(Reasoner(result.kb), result.robots)
+        else:
+            _print_what_is_feasible(Reasoner(result.kb), result.objects)
     except KnowledgeBaseError as exc:  # stored all the same; only the summary is missing
         _note(f"cannot say which tasks are feasible on it: {exc}")
     return EXIT_OK
@@ -333,13 +322,37 @@ def _print_what_is_feasible(reasoner, objects: list[str]) -> None:
                     print(f"    - {line}")
 
 
+def _print_what_robots_can_do(reasoner, robots: list[str]) -> None:
+    """For each new robot, each task on its default object: feasible, or the first reason not."""
+    from ontology.kb import UnknownNameError
+
+    kb = reasoner.kb
+    simulated = simulated_robots(kb)
+    for robot in robots:
+        print(f"  {robot}: " + ("simulated" if robot in simulated else "for reasoning only (no simulation model)")
+              + f"; {len(kb.capabilities(robot))} capabilities")
+        for task in kb.tasks():
+            try:
+                f = reasoner.feasibility(task, robot=robot)
+            except UnknownNameError:  # a task with no object of its own
+                print(f"  {task}: name an object: robohow feasible {task} --robot {robot} --object OBJECT")
+                continue
+            if f.feasible:
+                runs = robot in simulated and buildable(kb, f.object) is None
+                print(f"  {task} on {f.object}: feasible"
+                      + (f"; try: robohow run {task} --robot {robot}" if runs else ""))
+            else:
+                lines = f.explanations()
+                print(f"  {task} on {f.object}: not feasible" + (f": {lines[0]}" if lines else ""))
+
+
 @interruptible
 def cmd_kb_remove(args) -> int:
-    from ontology.extension import ExtensionError, remove_object
+    from ontology.extension import ExtensionError, remove_entry
     from ontology.kb import KnowledgeBaseError
 
     try:
-        path = remove_object(args.name, layer_dir=layer_dir(args))
+        entry = remove_entry(args.name, layer_dir=layer_dir(args))
     except ExtensionError as exc:
         _err(f"{args.name}: not removed, the knowledge base is unchanged:")
         for e in exc.errors:
@@ -347,17 +360,27 @@ def cmd_kb_remove(args) -> int:
         return EXIT_BAD_INPUT
     except (KnowledgeBaseError, OSError) as exc:
         raise CommandError(f"{args.name}: not removed: {exc}") from None
-    print(f"removed {args.name} from the user knowledge base ({path})")
+    print(f"removed {entry.kind} {args.name} from the user knowledge base ({entry.path})")
     return EXIT_OK
 
 
-def _buildable(kb, objects: list[str]) -> list[str]:
-    """An object with geometry must build (else it could be planned but not run); one
-    without geometry is for reasoning only."""
+def _usable(kb, added) -> list[str]:
+    """What the simulation needs of a new file (``added``: an
+    :class:`ontology.extension.AddResult`): an object with geometry must build, a robot
+    with a simulation model must set up (else it could be planned but not run); one
+    without is for reasoning only."""
     from ontology.kb import RH
+    from sim.platform import PlatformModel, PlatformModelError
 
     problems = []
-    for obj in objects:
+    for robot in added.robots:
+        if kb.graph.value(RH[robot], RH.urdfPath) is None:
+            continue
+        try:
+            PlatformModel.from_kb(kb, robot)
+        except PlatformModelError as exc:
+            problems.append(f"the simulation cannot set it up: {exc}")
+    for obj in added.objects:
         has_geometry = any(True for link in kb.graph.objects(RH[obj], RH.hasLink)
                            for _ in kb.graph.objects(link, RH.hasShape))
         if not has_geometry:

@@ -21,7 +21,7 @@ from ontology import RH, SHIPPED_FILES, KnowledgeBase, KnowledgeBaseError
 from ontology.extension import (
     AddResult,
     ExtensionError,
-    add_object,
+    add_file,
     check_object_graph,
     default_layer_dir,
     layer_files,
@@ -80,8 +80,8 @@ def base(cache_dir) -> KnowledgeBase:
 def accepted(tmp_path_factory, cache_dir, base) -> SimpleNamespace:
     """A layer holding the two good examples, added one after the other."""
     layer = tmp_path_factory.mktemp("accepted") / "kb"
-    cabinet = add_object(EXAMPLES / "bedside_cabinet.yaml", layer_dir=layer, cache_dir=cache_dir)
-    filing = add_object(EXAMPLES / "filing_drawer.ttl", layer_dir=layer, cache_dir=cache_dir)
+    cabinet = add_file(EXAMPLES / "bedside_cabinet.yaml", layer_dir=layer, cache_dir=cache_dir)
+    filing = add_file(EXAMPLES / "filing_drawer.ttl", layer_dir=layer, cache_dir=cache_dir)
     return SimpleNamespace(layer=layer, cabinet=cabinet, filing=filing, kb=filing.kb)
 
 
@@ -229,7 +229,7 @@ def test_a_new_file_may_not_edit_the_shipped_individuals(base):
     assert any(e.startswith("rh:chest_of_drawers: this name is already used") for e in errors), errors
 
 
-# ------------------------------------------------------------------------------ add_object
+# ------------------------------------------------------------------------------ add_file
 @requires_java
 @pytest.mark.parametrize("name", sorted(BROKEN))
 def test_broken_examples_are_rejected_and_leave_no_trace(name, tmp_path, cache_dir, base):
@@ -237,7 +237,7 @@ def test_broken_examples_are_rejected_and_leave_no_trace(name, tmp_path, cache_d
     assert path.read_text().startswith("# BROKEN: "), "each broken example says what is wrong"
     layer = tmp_path / "kb"
     with pytest.raises(ExtensionError) as info:
-        add_object(path, layer_dir=layer, cache_dir=cache_dir)
+        add_file(path, layer_dir=layer, cache_dir=cache_dir)
     assert _says(info.value.errors, BROKEN[name]), info.value.errors
     assert str(path) in str(info.value)
     assert not layer.exists(), "a rejected file does not even create the layer directory"
@@ -248,7 +248,7 @@ def test_broken_examples_are_rejected_and_leave_no_trace(name, tmp_path, cache_d
 def test_broken_examples_leave_an_accepted_layer_byte_identical(name, accepted, cache_dir):
     before = _snapshot(accepted.layer)
     with pytest.raises(ExtensionError) as info:
-        add_object(EXAMPLES / "broken" / name, layer_dir=accepted.layer, cache_dir=cache_dir)
+        add_file(EXAMPLES / "broken" / name, layer_dir=accepted.layer, cache_dir=cache_dir)
     assert _says(info.value.errors, BROKEN[name]), info.value.errors
     assert _snapshot(accepted.layer) == before
 
@@ -289,7 +289,7 @@ def test_an_accepted_object_binds_the_open_drawer_templates(accepted):
 def test_adding_the_same_object_twice_is_a_name_clash(accepted, cache_dir):
     before = _snapshot(accepted.layer)
     with pytest.raises(ExtensionError) as info:
-        add_object(EXAMPLES / "bedside_cabinet.yaml", layer_dir=accepted.layer, cache_dir=cache_dir)
+        add_file(EXAMPLES / "bedside_cabinet.yaml", layer_dir=accepted.layer, cache_dir=cache_dir)
     assert info.value.errors == ["rh:bedside_cabinet: an object of this name is already in the knowledge "
                                  "base; pick a new name (or remove the stored file to replace it)"]
     assert _snapshot(accepted.layer) == before
@@ -300,14 +300,14 @@ def test_other_formats_and_parse_errors(tmp_path, cache_dir, base):
     bad = tmp_path / "bad.ttl"
     bad.write_text("@prefix rh: <https://robohow.invalid/ontology#> .\nrh:x rh:y .\n")
     with pytest.raises(ExtensionError, match=r"not valid Turtle: line 2"):
-        add_object(bad, layer_dir=tmp_path / "kb", cache_dir=cache_dir)
+        add_file(bad, layer_dir=tmp_path / "kb", cache_dir=cache_dir)
     # RDF/XML is read too (and converted to Turtle): the bad versor is still found
     owl = tmp_path / "bad_versor.owl"
     rdflib.Graph().parse(EXAMPLES / "broken" / "bad_versor.ttl").serialize(owl, format="xml")
     with pytest.raises(ExtensionError, match="this one has norm 2"):
-        add_object(owl, layer_dir=tmp_path / "kb", cache_dir=cache_dir)
+        add_file(owl, layer_dir=tmp_path / "kb", cache_dir=cache_dir)
     with pytest.raises(ExtensionError, match="unsupported file type '.json'"):
-        add_object(tmp_path / "x.json", layer_dir=tmp_path / "kb", cache_dir=cache_dir)
+        add_file(tmp_path / "x.json", layer_dir=tmp_path / "kb", cache_dir=cache_dir)
     assert not (tmp_path / "kb").exists()
 
 

@@ -99,12 +99,12 @@ def test_a_program_past_4_mib_is_refused_and_one_of_4_mib_is_read(tmp_path):
 
 
 def test_an_object_file_past_4_mib_is_refused(tmp_path):
-    from ontology.extension import add_object
+    from ontology.extension import add_file
 
     path = tmp_path / "big.ttl"
     path.write_text("# padding\n" * (MiB // 2))
     with pytest.raises(ExtensionError) as info:
-        add_object(path, layer_dir=tmp_path / "kb")
+        add_file(path, layer_dir=tmp_path / "kb")
     assert info.value.errors == ["larger than 4 MiB, the limit for a program or object file"]
     assert not (tmp_path / "kb").exists()
 
@@ -372,11 +372,11 @@ def test_the_inverse_of_what_a_new_individual_asserts_is_allowed():
 # ------------------------------------------------------------------------------------------
 # changes to a layer are serialised
 # ------------------------------------------------------------------------------------------
-# Adds an object; its check (the last of add_object's checks) waits, the first time, until
+# Adds an object; its check (the last of add_file's checks) waits, the first time, until
 # the other racer has reached its own: both have checked the same layer before either writes.
 RACER = """
 import pathlib, sys, time
-from ontology.extension import ExtensionError, add_object
+from ontology.extension import ExtensionError, add_file
 me, other, path, layer = map(pathlib.Path, sys.argv[1:5])
 first = [True]
 def rendezvous(kb, names):
@@ -388,7 +388,7 @@ def rendezvous(kb, names):
             time.sleep(0.01)
     return []
 try:
-    result = add_object(path, layer_dir=layer, check=rendezvous)
+    result = add_file(path, layer_dir=layer, check=rendezvous)
 except ExtensionError as e:
     print("rejected:", *e.errors)
     sys.exit(2)
