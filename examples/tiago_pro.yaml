@@ -23,7 +23,7 @@ components:
   - {name: right_arm, class: Arm, dof: 7, chain_root: torso_lift_link, chain_tip: gripper_right_base_link}
   - {name: left_arm, class: Arm, dof: 7}
   - {name: torso, class: Torso, dof: 1, joint_names: torso_lift_joint}
-  - {name: base, class: MobileBase}   # omnidirectional: no rh:DifferentialDriveBase constraint
+  - {name: base, class: OmnidirectionalBase}   # it may move sideways (no rh:tpl_no_lateral_motion)
   - name: right_gripper
     class: ParallelGripper
     dof: 1

@@ -81,9 +81,10 @@ class ObjectChecker(GraphChecker):
         return self.result()
 
     def parts(self, obj: Node) -> set[Node]:
-        """The links, joints and features the new graph lists for ``obj``."""
-        return {v for p in (RH.hasLink, RH.rootLink, RH.hasJoint, RH.hasFeature)
-                for v in self.g.objects(obj, p)}
+        """The links (and their shapes), joints and features the new graph lists for ``obj``."""
+        out = {v for p in (RH.hasLink, RH.rootLink, RH.hasJoint, RH.hasFeature)
+               for v in self.g.objects(obj, p)}
+        return out | {s for link in self.g.objects(obj, RH.hasLink) for s in self.g.objects(link, RH.hasShape)}
 
 
     def check_object(self, obj: URIRef, scene_names: dict[str, Node]) -> set[Node]:

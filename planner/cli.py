@@ -47,6 +47,8 @@ def cmd_run(args) -> int:
     plan = resolve_run(args, reasoner)
     if isinstance(plan, int):
         return plan
+    for note in plan.notes:
+        _err(note)
     label = f"{plan.task}-{plan.object}"
     out = Path(args.out) if args.out else Path("runs") / f"{label}-{args.robot}-seed{args.seed}-{time.strftime('%Y%m%d-%H%M%S')}"
     problem = outputs.output_problem(out, overwrite=args.overwrite)
@@ -76,6 +78,7 @@ def cmd_run(args) -> int:
         "success": success,
         "robot_success": result.success,
         "world": world,
+        "notes": plan.notes,
         "interrupted": result.interrupted,
         "task": plan.task,
         "object": plan.object,

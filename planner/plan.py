@@ -151,9 +151,14 @@ def resolve_run(args, reasoner) -> RunPlan | int:
     except (ProgramError, KnowledgeBaseError) as exc:
         raise CommandError(f"{args.robot}'s safety constraints do not fit the program: {exc}") from None
     part = _part_link(kb, args.part)
+    # the world judges the task's goal; a hand-written program is judged by it when it is
+    # that task (its name), not when it does something else in the task's scene
+    judged = program_source == "knowledge base" or program.name == task
+    notes = [] if judged else [f"the program {program.name!r} is not {task}: the world does not judge {task}'s goal"]
     return RunPlan(task=task, object=obj, program=program, program_source=program_source, program_data=data,
                    feasibility=f.to_json(), platform=platform, models=[model], kinds=[kind],
-                   anchor_role=_placement_role(kb, task), part=part, goal=world_goal(kb, task, model, part))
+                   anchor_role=_placement_role(kb, task), part=part,
+                   goal=world_goal(kb, task, model, part) if judged else None, notes=notes)
 
 
 def _part_link(kb, part: Optional[str]) -> Optional[str]:

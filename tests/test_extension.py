@@ -199,7 +199,7 @@ def test_the_yaml_chest_passes_the_checks(base):
     ('rh:sceneName "chest_copy"', 'rh:sceneName "chest"', "rh:sceneName 'chest' is already used by rh:chest_of_drawers"),
     ('rh:sceneName "chest_copy"', 'rh:sceneName "robot"', "is reserved"),
     ('rh:linkName "handle" ;', 'rh:linkName "drawer" ;', "link names must be unique within rh:chest_copy"),
-    ("rh:dx 1.0 ; rh:dy 0.0 ; rh:dz 0.0 ;\n    rh:lowerLimit", "rh:dx 1.0 ; rh:dy 1.0 ; rh:dz 0.0 ;\n    rh:lowerLimit",
+    ("rh:dx 1.0 ; rh:dy 0.0 ; rh:dz 0.0 ; rh:lowerLimit", "rh:dx 1.0 ; rh:dy 1.0 ; rh:dz 0.0 ; rh:lowerLimit",
      "rh:chest_copy_drawer_joint: a joint axis must have unit norm, this one has norm 1.41421"),
     ("rh:upperLimit 0.3 ;", "rh:upperLimit -0.1 ;", "rh:lowerLimit 0 must be less than rh:upperLimit -0.1"),
     ("rh:parentLink rh:chest_copy_drawer ;", "rh:parentLink rh:chest_drawer ;",
@@ -313,40 +313,36 @@ def test_other_formats_and_parse_errors(tmp_path, cache_dir, base):
 
 # ------------------------------------------------------------------------------ simulation
 @requires_java
-def test_chest_model_from_kb(accepted):
-    from sim.chest import ChestModel, UnbuildableObjectError, scene_name_of
+def test_articulated_models_from_kb(accepted):
+    """What the simulation reads of an added object: its scene name, links with their
+    shapes, joints with limits and resistance, features; objects without geometry are
+    refused naming what is missing."""
+    from sim.articulated import ArticulatedModel, UnbuildableObjectError
 
     kb = accepted.kb
-    assert ChestModel.from_kb(kb, "chest_of_drawers") == ChestModel()
-    assert ChestModel.from_kb(kb, "bedside_cabinet") == ChestModel(
-        width=0.45, depth=0.35, height=0.55, wall=0.018, drawer_height=0.12, drawer_gap=0.004,
-        drawer_travel=0.25, drawer_mass=1.2, drawer_resistance=5.0, handle_length=0.12,
-        handle_thickness=0.02, handle_standoff=0.045, handle_friction=1.0)
-    assert ChestModel.from_kb(kb, "filing_drawer").drawer_travel == pytest.approx(0.40)
-    assert scene_name_of(kb, "bedside_cabinet") == "cabinet"
-    assert scene_name_of(kb, "filing_drawer") == "filing"
-    with pytest.raises(UnbuildableObjectError, match="no simulation model for rh:Printer yet"):
-        ChestModel.from_kb(kb, "printer")
-    with pytest.raises(UnbuildableObjectError, match="no simulation model for rh:Dough yet"):
-        ChestModel.from_kb(kb, "dough")
-    with pytest.raises(ValueError, match="unknown object 'wardrobe'"):
-        ChestModel.from_kb(kb, "wardrobe")
+    cabinet = ArticulatedModel.from_kb(kb, "bedside_cabinet")
+    assert cabinet.scene_name == "cabinet" and cabinet.root == "body"
+    drawer = cabinet.moving_joint("handle")
+    assert (drawer.name, drawer.type, drawer.lower, drawer.upper) == ("drawer_joint", "prismatic", 0.0, 0.25)
+    assert drawer.resistance == pytest.approx(5.0)
+    assert all(link.shapes for link in cabinet.links if link.name != "handle_rest")
+    assert cabinet.feature("HandlePoint").link == "handle"
+    filing = ArticulatedModel.from_kb(kb, "filing_drawer")
+    assert filing.scene_name == "filing" and filing.moving_joint("handle").upper == pytest.approx(0.40)
+    with pytest.raises(UnbuildableObjectError, match="unknown object 'wardrobe'"):
+        ArticulatedModel.from_kb(kb, "wardrobe")
 
 
 @requires_java
-def test_chest_model_from_kb_checks_the_layout(accepted):
-    from sim.chest import ChestModel, UnbuildableObjectError
+def test_an_object_model_the_simulation_cannot_build_is_named(accepted):
+    from sim.articulated import ArticulatedModel, UnbuildableObjectError
 
     g = rdflib.Graph()
     g += accepted.kb.graph
-    g.set((RH.bedside_cabinet_drawer_joint, RH.z, Literal(0.4)))
-    g.set((RH.bedside_cabinet_handle, RH.linkName, Literal("bar")))
+    g.remove((RH.bedside_cabinet_drawer_joint, RH.upperLimit, None))
     with pytest.raises(UnbuildableObjectError) as info:
-        ChestModel.from_kb(SimpleNamespace(graph=g), "bedside_cabinet")
-    msg = str(info.value)
-    assert "rh:bedside_cabinet_drawer_joint rh:z is 0.4; the simulation needs height - wall - clearance" in msg
-    assert "= 0.468" in msg
-    assert "rh:bedside_cabinet_handle rh:linkName is 'bar'; the simulation names this link 'handle'" in msg
+        ArticulatedModel.from_kb(SimpleNamespace(graph=g), "bedside_cabinet")
+    assert "rh:bedside_cabinet_drawer_joint has no rh:upperLimit; the simulation needs it" in str(info.value)
 
 
 @requires_java
@@ -354,32 +350,34 @@ def test_chest_model_from_kb_checks_the_layout(accepted):
 def test_generated_chest_loads_and_its_drawer_moves_within_limits(accepted, obj):
     import pybullet as p
 
-    from sim.chest import ChestModel, load_chest
+    from sim.articulated import ArticulatedModel, load_articulated
     from sim.world import World
 
-    model = ChestModel.from_kb(accepted.kb, obj)
+    model = ArticulatedModel.from_kb(accepted.kb, obj)
+    joint = model.moving_joint("handle")
     with World() as world:
-        chest = load_chest(world, model, position=(1.0, 0.0, 0.2))
-        assert set(chest.links) == {"body", "drawer", "handle", "handle_rest"}
-        info = p.getJointInfo(chest.id, chest.drawer_joint, physicsClientId=world.client)
-        assert (info[8], info[9]) == pytest.approx((0.0, model.drawer_travel))
+        chest = load_articulated(world, model, position=(1.0, 0.0, 0.2), yaw=0.0)
+        assert set(chest.links) == {link.name for link in model.links}
+        info = p.getJointInfo(chest.id, chest.joints[joint.name], physicsClientId=world.client)
+        assert (info[8], info[9]) == pytest.approx((0.0, joint.upper))
         pos, _ = chest.link_pose("handle")
         rest, _ = chest.link_pose("handle_rest")
         assert pos == pytest.approx(rest, abs=1e-6)  # closed: the handle is at its rest frame
 
         def drive(velocity: float, seconds: float = 2.0) -> list[float]:
-            p.setJointMotorControl2(chest.id, chest.drawer_joint, p.VELOCITY_CONTROL,
+            p.setJointMotorControl2(chest.id, chest.joints[joint.name], p.VELOCITY_CONTROL,
                                     targetVelocity=velocity, force=200.0, physicsClientId=world.client)
             trace = []
             for _ in range(int(seconds / world.time_step)):
                 world.step()
-                trace.append(chest.drawer_opening())
+                trace.append(chest.joint_value(joint.name))
             return trace
 
         opening = drive(0.3)  # m/s: PyBullet's limits are soft by about one step of travel
-        assert max(opening) <= model.drawer_travel + 2e-3
-        assert opening[-1] == pytest.approx(model.drawer_travel, abs=5e-3)
+        assert max(opening) <= joint.upper + 2e-3
+        assert opening[-1] == pytest.approx(joint.upper, abs=5e-3)
         pos, _ = chest.link_pose("handle")
         assert math.dist(pos, rest) == pytest.approx(opening[-1], abs=1e-3)  # slides along the opening axis
+        assert chest.published_values()[f"{model.scene_name}/{joint.name}"] == pytest.approx(opening[-1])
         closing = drive(-0.3)
         assert min(closing) >= -2e-3 and closing[-1] == pytest.approx(0.0, abs=5e-3)

@@ -352,7 +352,7 @@ def test_cli_kb_add_then_plan_and_run_the_new_object(tmp_path, capsys):
     layer = tmp_path / "layer"
     kb = ["--kb", str(layer)]
     assert main(["kb", "add", str(REPO / "examples" / "bedside_cabinet.yaml"), *kb]) == 0
-    assert "added bedside_cabinet" in capsys.readouterr().out
+    assert "added object bedside_cabinet" in capsys.readouterr().out
     before = _snapshot(layer)
     assert list(before) == [".lock", "bedside_cabinet.ttl"]  # .lock: kb add and kb remove hold it
     umask = os.umask(0)
@@ -397,21 +397,22 @@ def test_a_drawer_too_short_for_the_task_is_explained(tmp_path, capsys):
     assert "open_drawer on short_cabinet: not feasible with any robot" in out
     assert main(["feasible", "open_drawer", "--object", "short_cabinet", "--robot", "panda", *kb]) == 1
     out = capsys.readouterr().out
-    assert ("open      missing:\n      constraint pull_open -> drives the opening to 0.2, beyond the upper "
-            "limit 0.05 of short_cabinet_drawer_joint") in out
+    assert ("open      missing:\n      moves short_cabinet_drawer_joint by 0.2, beyond its range of 0.05") in out
     assert "approach  ok" in out and "grasp     ok" in out
 
 
-def test_kb_add_refuses_a_chest_the_simulation_cannot_build(tmp_path, capsys):
+def test_kb_add_refuses_an_object_the_simulation_cannot_build(tmp_path, capsys):
+    """Its shapes are what the simulation builds: a box of zero height is refused by kb add
+    (the structural checks pass; building it is the last check) and nothing is stored."""
     text = (REPO / "examples" / "filing_drawer.ttl").read_text()
-    moved = text.replace("rh:x 0.30 ; rh:y 0.0 ; rh:z 0.57", "rh:x 0.31 ; rh:y 0.0 ; rh:z 0.57", 1)
-    assert moved != text
-    path = tmp_path / "moved.ttl"
-    path.write_text(moved)
+    flat = text.replace("rh:depth 0.018 ; rh:width 0.018 ; rh:height 0.16", "rh:depth 0.018 ; rh:width 0.018 ; rh:height 0.0", 1)
+    assert flat != text
+    path = tmp_path / "flat.ttl"
+    path.write_text(flat)
     layer = tmp_path / "layer"
     assert main(["kb", "add", str(path), "--kb", str(layer)]) == 2
     err = capsys.readouterr().err
-    assert "layout differs from the simulation model" in err and "is 0.31; the simulation needs" in err
+    assert "rh:filing_shape_15: a box needs a positive size" in err
     assert not layer.exists()
 
 
@@ -454,7 +455,8 @@ def test_the_override_runs_what_the_robot_lacks_but_not_what_the_object_lacks(tm
     assert main(["kb", "add", str(short), *kb]) == 0
     assert main(["run", "open_drawer", "--object", "short_cabinet", "--no-feasibility-check",
                  "--out", str(out), *kb]) == 1
-    assert "beyond the upper limit 0.05" in capsys.readouterr().err and not out.exists()
+    err = capsys.readouterr().err
+    assert "moves short_cabinet_drawer_joint by 0.2, beyond its range of 0.05" in err and not out.exists()
     press = REPO / "examples" / "programs" / "press_drawer_front.yaml"
     assert main(["run", "drawer", "--robot", "pr2", "--program", str(press), "--no-feasibility-check",
                  "--seed", "1", "--out", str(out), "--quiet"]) == 0
@@ -464,18 +466,19 @@ def test_the_override_runs_what_the_robot_lacks_but_not_what_the_object_lacks(tm
     assert summary["feasibility"]["feasible"] is False and summary["success"] is True
 
 
-def test_kb_add_of_a_class_the_simulation_does_not_build_is_for_reasoning(tmp_path, capsys):
-    cabinet = tmp_path / "cab.yaml"
-    cabinet.write_text((REPO / "examples" / "bedside_cabinet.yaml").read_text()
-                       .replace("bedside_cabinet", "wall_cabinet").replace("class: ChestOfDrawers", "class: Cabinet"))
-    assert "class: Cabinet" in cabinet.read_text()
+def test_kb_add_of_an_object_without_geometry_is_for_reasoning(tmp_path, capsys):
+    """An object without shapes is accepted for reasoning: kb add says the simulation cannot
+    build it, and run refuses it with the reason (exit 2)."""
+    text = (REPO / "examples" / "filing_drawer.ttl").read_text()
+    bare = tmp_path / "bare.ttl"
+    bare.write_text(text[:text.index("# Geometry:")])
     kb = ["--kb", str(tmp_path / "layer")]
-    assert main(["kb", "add", str(cabinet), *kb]) == 0
+    assert main(["kb", "add", str(bare), *kb]) == 0
     out = capsys.readouterr().out
-    assert "open_drawer on wall_cabinet: feasible with" in out
+    assert "open_drawer on filing_drawer: feasible with" in out
     assert "the simulation cannot build it yet" in out and "try: robohow run" not in out
-    assert main(["run", "open_drawer", "--object", "wall_cabinet", "--out", str(tmp_path / "o"), *kb]) == 2
-    assert "no simulation model for rh:Cabinet" in capsys.readouterr().err
+    assert main(["run", "open_drawer", "--object", "filing_drawer", "--out", str(tmp_path / "o"), *kb]) == 2
+    assert "its links have no geometry (rh:hasShape)" in capsys.readouterr().err
 
 
 def test_cli_kb_remove(tmp_path, capsys):

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 import rdflib
-from rdflib import OWL, RDF, BNode, Literal, URIRef
+from rdflib import OWL, RDF, RDFS, BNode, Literal, URIRef
 
 from ontology import (
     RH,
@@ -117,7 +117,7 @@ def test_inferred_capabilities(kb, asserted):
         assert (RH[legged], RH.requiresCapability, RH.Balance) in kb.graph
         assert "Balance" in kb.capabilities(legged)
     sims = {kb.name(s): str(o) for s, o in kb.graph.subject_objects(RH.simulationModel)}
-    assert sims == {"panda": "panda", "tiago": "tiago", "pr2": "pr2", "romeo": "romeo", "talos": "talos"}
+    assert sims == {"panda": "panda", "tiago": "tiago", "pr2": "pr2", "romeo": "romeo", "talos": "talos_full"}
     assert kb.robots() == sorted(["panda", "tiago", "pr2", "romeo", "talos", "boxy", "hrp2", "hrp4"])
 
 
@@ -175,8 +175,9 @@ def test_classification_pull_openable(kb):
 
 @requires_java
 def test_ordered_actions(kb):
-    assert kb.tasks() == ["open_drawer", "operate_printer", "roll_dough"]
+    assert kb.tasks() == ["open_door", "open_drawer", "operate_printer", "roll_dough"]
     assert kb.actions("open_drawer") == ["approach", "grasp", "open"]
+    assert kb.actions("open_door") == ["approach", "grasp", "swing"]
     assert kb.actions("operate_printer") == ["search", "navigate", "open_lower_tray",
                                              "open_upper_cover", "push_power_button"]
     assert kb.actions("roll_dough") == ["reach", "roll", "go_back"]
@@ -402,33 +403,49 @@ def test_every_template_binds_to_a_valid_program(kb, task, obj):
         assert program.primitives["handle_position"].object_frame == "printer/tray_handle"
 
 
-def test_chest_parameters_match_the_simulation_model(asserted):
-    from sim.chest import ChestModel
+SHIPPED_CHEST_YAML = """\
+object: chest_of_drawers
+scene_name: chest
+support_height: 0.55
+body:   {width: 0.60, depth: 0.40, height: 0.36, wall_thickness: 0.018}
+drawer: {height: 0.14, clearance: 0.004, mass: 2.0, travel: 0.30, resistance: 8.0}
+handle: {length: 0.20, thickness: 0.02, standoff: 0.05, friction: 1.0}
+"""
 
-    m, g = ChestModel(), asserted
 
-    def val(node, prop):
-        return float(g.value(RH[node], RH[prop]).toPython())
+def test_the_shipped_chest_is_what_its_dimensions_give(asserted):
+    """objects.ttl's chest (links with their shapes, joints, features) is what
+    ontology/furniture.py writes from its few dimensions: one generator for the shipped and
+    the added furniture, so what the simulation builds of either follows the same rules."""
+    import yaml
 
-    expected = {
-        ("chest_body", "width"): m.width, ("chest_body", "depth"): m.depth,
-        ("chest_body", "height"): m.height, ("chest_body", "wallThickness"): m.wall,
-        ("chest_drawer", "height"): m.drawer_height, ("chest_drawer", "clearance"): m.drawer_gap,
-        ("chest_drawer", "mass"): m.drawer_mass, ("chest_drawer_joint", "upperLimit"): m.drawer_travel,
-        ("chest_drawer_joint", "resistance"): m.drawer_resistance,
-        ("chest_handle", "length"): m.handle_length, ("chest_handle", "thickness"): m.handle_thickness,
-        ("chest_handle", "standoff"): m.handle_standoff, ("chest_handle", "friction"): m.handle_friction,
-        ("chest_drawer_joint", "x"): m.depth / 2, ("chest_drawer_joint", "z"): m.drawer_z,
-        ("chest_handle_joint", "x"): m.handle_offset[0],
-        ("chest_handle_rest_joint", "x"): float(m.handle_rest_position[0]),
-        ("chest_handle_rest_joint", "z"): float(m.handle_rest_position[2]),
-        ("chest_handle_joint", "roll"): -math.pi / 2,
-    }
-    for (node, prop), value in expected.items():
-        assert val(node, prop) == pytest.approx(value, abs=1e-12), (node, prop)
-    links = {str(g.value(link, RH.linkName)) for link in g.objects(RH.chest_of_drawers, RH.hasLink)}
-    assert links == {"body", "drawer", "handle", "handle_rest"}
-    assert str(g.value(RH.chest_of_drawers, RH.sceneName)) == "chest"
+    from ontology.furniture import chest_turtle, read_short_form
+
+    kind, spec = read_short_form(yaml.safe_load(SHIPPED_CHEST_YAML))
+    assert kind == "chest"
+    spec["iri_prefix"] = "chest"
+    spec["label"] = "chest of drawers"
+    text = chest_turtle(**spec)
+    prefixes = "@prefix rh: <https://robohow.invalid/ontology#> .\n@prefix owl: <http://www.w3.org/2002/07/owl#> .\n" \
+               "@prefix rdfs: <http://www.w3.org/2000/01/rdf-schema#> .\n@prefix xsd: <http://www.w3.org/2001/XMLSchema#> .\n"
+    new = rdflib.Graph().parse(data=prefixes + text, format="turtle")
+    skip = {RDFS.comment, RDFS.label, RH.description}
+    subjects = {s for s in new.subjects() if isinstance(s, rdflib.URIRef)}
+    assert RH.chest_of_drawers in subjects and RH.chest_drawer_joint in subjects
+    for s in subjects:
+        mine = {(p, o) for p, o in new.predicate_objects(s) if p not in skip}
+        shipped = {(p, o) for p, o in asserted.predicate_objects(s) if p not in skip}
+        assert _floats_po(mine) == _floats_po(shipped), s
+
+
+def _floats_po(pairs):
+    """(predicate, object) pairs with numbers as floats (1.0 and 1 are the same length)."""
+    out = set()
+    for p, o in pairs:
+        if isinstance(o, rdflib.Literal) and o.datatype in (rdflib.XSD.decimal, rdflib.XSD.integer, rdflib.XSD.double):
+            o = round(float(o.toPython()), 12)
+        out.add((p, o))
+    return out
 
 
 # ------------------------------------------------------------------------------ API, cache
