@@ -193,8 +193,12 @@ class PositionLimit(Behaviour):
         self.lower, self.upper, self.pole = lower, upper, pole
 
     def bounds(self, m):
-        lo, hi = position_limit_bounds(m.y, self.lower, self.upper, self.pole, m.rate_ff)
-        return float(lo), float(hi)
+        # position_limit_bounds in scalar arithmetic (same operations, same result):
+        # np.where on one float costs ~30x more, and a balance template has many such rows
+        y, lower, upper = m.y, self.lower, self.upper
+        lo_goal = lower + MARGIN if y < lower else lower
+        hi_goal = upper - MARGIN if y > upper else upper
+        return self.pole * (lo_goal - y) - m.rate_ff, self.pole * (hi_goal - y) - m.rate_ff
 
 
 class VelocityLimit(Behaviour):
