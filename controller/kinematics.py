@@ -179,8 +179,10 @@ class RobotKinematics:
         self._plain_k = np.array([k for k, _ in plain], dtype=int)
         self._plain_q = np.array([i for _, i in plain], dtype=int)
         self._continuous_ctrl = [(k, j) for k, j in enumerate(joints, nb) if self._q_slot[j][1]]
-        # q slots of a name order that set_ordered_positions has seen with no continuous joint
-        self._plain_orders: dict[tuple, np.ndarray | None] = {}
+        # name orders that set_ordered_positions has seen: (positions in the order and q
+        # slots of the joints that are not continuous, [(position, q slot, name)] of those
+        # that are), or None (a repeated or unknown name)
+        self._orders: dict[tuple, tuple | None] = {}
         self._oMf = self.data.oMf  # the frame placements (a view of data, bound once)
         self._frame_ids: dict[str, int] = {}
         self._updated = False
@@ -202,15 +204,26 @@ class RobotKinematics:
         """Faster variant of :meth:`set_joint_positions` for a fixed name order."""
         q = self.q
         key = tuple(names)
-        slots = self._plain_orders.get(key, False)
-        if slots is False:  # first time this order: one scatter if no joint is continuous
+        order = self._orders.get(key, False)
+        if order is False:  # first time this order: one scatter for the joints that are not continuous
             found = [self._q_slot.get(name) for name in names]
-            slots = None if len(set(key)) < len(key) or any(f is None or f[1] for f in found) \
-                else np.array([f[0] for f in found], dtype=int)
-            if len(self._plain_orders) < 64:  # a control loop uses one or two orders
-                self._plain_orders[key] = slots
-        if slots is not None and hasattr(values, "__len__") and len(values) == len(slots):
-            q[slots] = values  # the control loop's case: a fixed order, one numpy call
+            order = None
+            if len(set(key)) == len(key) and all(f is not None for f in found):
+                plain = [(k, f[0]) for k, f in enumerate(found) if not f[1]]
+                order = (np.array([k for k, _ in plain], dtype=int), np.array([i for _, i in plain], dtype=int),
+                         [(k, f[0], name) for k, (name, f) in enumerate(zip(names, found)) if f[1]])
+            if len(self._orders) < 64:  # a control loop uses one or two orders
+                self._orders[key] = order
+        if order is not None and hasattr(values, "__len__") and len(values) == len(key):
+            pos, slots, continuous = order
+            if not continuous:
+                q[slots] = values  # the common case: a fixed order, one numpy call
+            else:  # the plain joints in one call (a wheeled base's wheels are continuous)
+                q[slots] = np.asarray(values)[pos]
+                for k, idx, name in continuous:
+                    value = values[k]
+                    q[idx], q[idx + 1] = np.cos(value), np.sin(value)
+                    self._angle[name] = float(value)
         else:
             for name, value in zip(names, values):
                 idx, continuous = self._q_slot[name]
