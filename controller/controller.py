@@ -56,6 +56,7 @@ class _Row:
     weight: float
     singular_values: tuple = ()  # cone tips of an equality row's expression (faded there)
     cone_radius: float = 0.0
+    joint: int | None = None  # the controlled variable a joint expression reads (y = q[joint])
 
     def effective_weight(self, y: float) -> float:
         """The weight, faded as (d/r)² within r of a cone tip: there the gradient's direction
@@ -533,14 +534,18 @@ class TaskController:
             m = len(rows) + sum(b.idx.size for b in blocks)
             A, lo, hi, w = np.zeros((m, n)), np.zeros(m), np.zeros(m), np.zeros(m)
             # positioning rows (no force) on batch-evaluated expressions are computed as
-            # arrays, those of all levels together (see _fast_rows); the others row by row
+            # arrays, those of all levels together (see _fast_rows); the others row by row,
+            # each read straight from where its value is: (i, row, controlled variable of a
+            # joint expression, index in the batch), else through expression_value
             row_slots = []
             for i, r in enumerate(rows):
-                if (self._expr_batch is not None and r.expression in self._expr_batch.index
-                        and type(r.behaviour) is bh.Positioning):
+                batch_i = self._expr_batch.index.get(r.expression) if self._expr_batch is not None else None
+                if batch_i is not None and type(r.behaviour) is bh.Positioning:
                     fast.append((level, i, r))
                 else:
-                    row_slots.append((i, r))
+                    if r.joint is not None:
+                        A[i, r.joint] = 1.0  # the variable's Jacobian, e_k: constant
+                    row_slots.append((i, r, r.joint, batch_i))
             block_slots, i = [], len(rows)
             for b in blocks:
                 sl = slice(i, i + b.idx.size)
@@ -639,7 +644,8 @@ class TaskController:
                             row_name, level, "position_limit", np.array([k]), np.array([behaviour.lower]),
                             np.array([behaviour.upper]), behaviour.pole, c.weight, np.eye(self.n)[[k]])]
                     else:
-                        row = _Row(row_name, level, key, behaviour, c.weight)
+                        row = _Row(row_name, level, key, behaviour, c.weight,
+                                   joint=k if isinstance(expr, lang.JointExpression) else None)
                         if isinstance(expr, lang.GeometricExpression) and c.behaviour in _EQUALITY_BEHAVIOURS:
                             cls = EXPRESSIONS[expr.type]
                             row.singular_values, row.cone_radius = cls.singular_values, cls.cone_radius
@@ -726,13 +732,22 @@ class TaskController:
                     w[pos] = weight[sl]
                 setpoints.update(zip(names, yd.tolist()))
             for A, lo, hi, w, rows, blocks in self._level_buffers.values():
-                for i, row in rows:
-                    val = self.expression_value(row.expression)
-                    meas.y, meas.rate_ff = val.value, val.rate_ff
+                for i, row, k, batch_i in rows:
+                    # the value, rate and Jacobian expression_value would give
+                    if k is not None:  # a controlled variable: J = e_k is in A already
+                        y, rate_ff = float(q[k]), 0.0
+                    elif batch_i is not None:
+                        values, jac, rates = self._batch_arrays()
+                        y, rate_ff = float(values[batch_i]), float(rates[batch_i])
+                        A[i] = jac[batch_i]
+                    else:
+                        val = self.expression_value(row.expression)
+                        y, rate_ff = val.value, val.rate_ff
+                        A[i] = val.jacobian
+                    meas.y, meas.rate_ff = y, rate_ff
                     meas.force = self.expression_force(row.expression) if row.behaviour.needs_force else math.nan
                     lo[i], hi[i] = row.behaviour.bounds(meas)
-                    A[i] = val.jacobian
-                    w[i] = row.effective_weight(val.value)
+                    w[i] = row.effective_weight(y)
                     setpoints[row.name] = row.behaviour.setpoint()
                 for sl, block in blocks:
                     lo[sl], hi[sl] = block.bounds(q)
