@@ -592,3 +592,21 @@ def test_star_joint_limit_is_checked_on_every_controlled_joint(urdf):
     assert errors == [("constraints.arm_box.lower", f"-1.8 is outside {j}'s range [{lo:.6g}, {hi:.6g}]: it would never bind")
                       for j, lo, hi in zip(kin.controlled_joints, kin.lower_limits, kin.upper_limits) if j in outside]
     assert errors[0][1] == "-1.8 is outside panda_joint2's range [-1.7628, 1.7628]: it would never bind"
+
+
+def test_a_name_order_with_continuous_joints_sets_every_joint():
+    """A wheeled base's order of names holds continuous joints (the wheels): the others are
+    scattered in one call, the wheels set apart; the configuration is each joint's value
+    ((cos, sin) for a wheel, whose angle is kept as given)."""
+    kin = RobotKinematics(str(erd.load("tiago").urdf), controlled_joints=["torso_lift_joint", "arm_1_joint"])
+    names = kin.joint_names
+    rng = np.random.default_rng(0)
+    for values in (rng.uniform(-1.0, 1.0, len(names)), list(rng.uniform(-1.0, 1.0, len(names)))):
+        values[names.index("wheel_left_joint")] = 4.0  # beyond π
+        kin.set_ordered_positions(names, values)
+        expected = pin.neutral(kin.model)
+        for name, v in zip(names, values):
+            joint = kin.model.joints[kin.model.getJointId(name)]
+            expected[joint.idx_q:joint.idx_q + joint.nq] = (np.cos(v), np.sin(v)) if joint.nq == 2 else v
+        assert np.array_equal(kin.q, expected)
+        assert kin.joint_positions() == pytest.approx(dict(zip(names, values)))
