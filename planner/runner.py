@@ -37,7 +37,8 @@ from planner.sensing import Sensing, SceneTruth
 from planner.state_machine import StateMachine
 
 __all__ = ["RunError", "RunConfig", "RunResult", "Recorder", "LoopState", "run_loop", "simulate",
-           "run_program", "MAX_SIM_TIME"]
+           "run_program", "MAX_SIM_TIME", "make_kinematics", "kinematics_of", "sense_robot", "make_controller",
+           "check_program", "budget_of"]
 
 MAX_SIM_TIME = 1800.0  #: s, the cap of a run's simulated-time budget
 
@@ -118,13 +119,63 @@ def make_kinematics(platform, base_position, base_yaw: float) -> RobotKinematics
         raise RunError(f"{platform.name}: {exc}") from None
 
 
+def kinematics_of(platform, robot) -> RobotKinematics:
+    """The kinematics of ``platform`` where the simulated ``robot`` stands, in its posture."""
+    P0, R0, _ = robot.base_state()
+    kin = make_kinematics(platform, P0, math.atan2(R0[1, 0], R0[0, 0]))
+    sense_robot(kin, robot)
+    return kin
+
+
+_BASE_TWIST = {"planar": [0, 1, 5], "floating": [0, 1, 2, 3, 4, 5]}  # the base variables in (v, ω)
+
+
+def sense_robot(kin: RobotKinematics, robot) -> np.ndarray:
+    """The simulated robot's joints and base into the kinematics; returns the measured
+    controller velocities (the base's twist components in its own frame, then the joints)."""
+    nb = len(kin.base_dofs)
+    twist = None
+    if nb:
+        P, R, twist = robot.base_state()
+        kin.set_base_pose(P, R, refresh=False)
+    kin.set_ordered_positions(kin.joint_names, robot.joint_positions(kin.joint_names))
+    qdot = robot.joint_velocities(kin.controlled_joints[nb:])
+    return qdot if twist is None else np.concatenate([twist[_BASE_TWIST[kin.base_kind]], qdot])
+
+
+def make_controller(program: Program, platform, kin: RobotKinematics, objects, *, solver: str,
+                    wrench: Optional[Callable[[], np.ndarray]]) -> TaskController:
+    """The controller of ``program`` on ``platform``: the platform's control defaults, its
+    joints' velocity bounds (URDF limit x velocity scale; the base's QP box), and a force
+    sensor at its hand joint when it has one, reading ``wrench()``."""
+    sensor_frame = f"robot/{platform.ft_sensor_joint}" if platform.ft_sensor_joint else None
+    return TaskController(program, kin, objects=objects,
+                          defaults=PlatformDefaults(**dict(platform.control_defaults)), solver=solver,
+                          qdot_limit=np.concatenate([kin.velocity_limits[:len(kin.base_dofs)],
+                                                     [platform.velocity_limit(j) for j in platform.controlled_joints]]),
+                          force_sensor=(sensor_frame, wrench) if sensor_frame and wrench is not None else None)
+
+
+def check_program(controller: TaskController, program: Program, platform, published) -> None:
+    """RunError when ``program`` cannot run on ``platform`` in this scene: what
+    :meth:`TaskController.check` finds, or a monitored external value that the scene does
+    not publish (``published``: the sensing's values)."""
+    try:
+        controller.check()
+    except ProgramError as exc:
+        raise RunError(f"the program cannot run on {platform.name} here:\n{exc}") from None
+    for ext in (m for m in program.monitors.values() if m.type == "external"):
+        if ext.variable != "state_time" and ext.variable not in published:
+            raise RunError(f"monitor variable {ext.variable!r} is not published in this scene "
+                           f"(published: state_time, {', '.join(sorted(published))})")
+
+
 def run_loop(program: Program, platform, scene, sensing: Sensing, recorders: Sequence[Recorder],
              cfg: RunConfig, *, say: Callable[[str], None]) -> RunResult:
     """Run ``program`` in a built ``scene`` (see the module docstring)."""
     wall0 = time.perf_counter()
     world, robot = scene.world, scene.robot
-    P0, R0, _ = robot.base_state()
-    kin = make_kinematics(platform, P0, math.atan2(R0[1, 0], R0[0, 0]))
+    kin = kinematics_of(platform, robot)
     physics_per_control = max(1, round(1.0 / (cfg.control_rate * world.time_step)))
     dt = physics_per_control * world.time_step
     # Force measurement: the wrench that contacts apply to the hand (everything beyond the
@@ -133,36 +184,16 @@ def run_loop(program: Program, platform, scene, sensing: Sensing, recorders: Seq
     # motors was tried and is too noisy: their torque carries every velocity change.
     wrench_filter = LowPass(15.0, dt)
     sensor_frame = f"robot/{platform.ft_sensor_joint}" if platform.ft_sensor_joint else None
-    controller = TaskController(program, kin, objects=sensing.frame,
-                                defaults=PlatformDefaults(**dict(platform.control_defaults)), solver=cfg.solver,
-                                qdot_limit=np.concatenate([kin.velocity_limits[:len(kin.base_dofs)],
-                                                           [platform.velocity_limit(j) for j in platform.controlled_joints]]),
-                                force_sensor=(sensor_frame, lambda: wrench_filter.y) if sensor_frame else None)
+    controller = make_controller(program, platform, kin, sensing.frame, solver=cfg.solver,
+                                 wrench=lambda: wrench_filter.y)
     joint_names = kin.joint_names
-    nb = len(kin.base_dofs)
-    base_twist = {"planar": [0, 1, 5], "floating": [0, 1, 2, 3, 4, 5]}.get(kin.base_kind, [])
 
     def sense() -> np.ndarray:
-        """Joints and base into the kinematics; the measured controller velocities."""
-        twist = None
-        if nb:
-            P, R, twist = robot.base_state()
-            kin.set_base_pose(P, R, refresh=False)
-        kin.set_ordered_positions(joint_names, robot.joint_positions(joint_names))
-        qdot = robot.joint_velocities(kin.controlled_joints[nb:])
-        return qdot if twist is None else np.concatenate([twist[base_twist], qdot])
+        return sense_robot(kin, robot)
 
-    sense()
     sensing.update(0.0)
-    try:
-        controller.check()
-    except ProgramError as exc:
-        raise RunError(f"the program cannot run on {platform.name} here:\n{exc}") from None
     published = dict(sensing.values)
-    for ext in (m for m in program.monitors.values() if m.type == "external"):
-        if ext.variable != "state_time" and ext.variable not in published:
-            raise RunError(f"monitor variable {ext.variable!r} is not published in this scene "
-                           f"(published: state_time, {', '.join(sorted(published))})")
+    check_program(controller, program, platform, published)
     machine = StateMachine(program)
     budget = budget_of(program, cfg)
     faults: list[str] = []
