@@ -183,6 +183,8 @@ class TaskController:
         self._zero_J = np.zeros((6, self.n))
         self._ctrl_index = {j: k for k, j in enumerate(kinematics.controlled_joints)}
         self.last_setpoints: dict[str, float] = {}
+        self.last_box: tuple[np.ndarray, np.ndarray] | None = None  # the last step's q̇ bounds
+        self._level_names: dict[str, list[str]] = {}
         self._compile_primitives()
         self._expr_batch: BatchEvaluator | None = None  # the active task's expressions
         self._batch_out: tuple | None = None
@@ -549,6 +551,8 @@ class TaskController:
                 block_slots.append((sl, b))
                 i += b.idx.size
             self._level_buffers[level] = (A, lo, hi, w, row_slots, block_slots)
+            self._level_names[level] = [r.name for r in rows] + [
+                f"{b.name}[{self.kin.controlled_joints[k]}]" for b in blocks for k in b.idx]
         self._fast_rows = None
         if fast:
             far = 1e300  # "no cone tip"
@@ -648,6 +652,14 @@ class TaskController:
         self._monitors = [self.monitor_runtime(mname) for mname in task.monitors]
 
     # --- one control step ------------------------------------------------------------------
+
+    def level_rows(self, level: str) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
+        """The active task's rows of ``level`` (safety, primary, auxiliary) as the last step
+        filled them: their names (the constraint's, with ``[joint]`` for one joint of a
+        ``*`` constraint), A, lo and hi (lo ≤ A q̇ ≤ hi).  Safety joint position limits are
+        not rows: they bound q̇ itself (:attr:`last_box`)."""
+        A, lo, hi = self._level_buffers[level][:3]
+        return list(self._level_names[level]), A, lo, hi
 
     def monitor_runtime(self, name: str) -> MonitorRuntime | CompositeRuntime:
         """The runtime form of a program monitor (active or not), to read its value.
@@ -749,6 +761,7 @@ class TaskController:
                 qdot_hi[idx] = np.maximum(np.minimum(qdot_hi[idx], hi), qdot_lo[idx])
 
             safety, soft = self._qp_levels
+            self.last_box = (qdot_lo, qdot_hi)
             result = self.qp.solve(safety, soft, qdot_lo, qdot_hi)
             qdot = result.qdot
             if np.count_nonzero(np.isfinite(qdot)) < n:

@@ -469,9 +469,10 @@ class SimObject:
     def joint_value(self, name: str) -> float:
         return float(p.getJointState(self.id, self.joints[name], physicsClientId=self._cid)[0])
 
-    def set_joint_value(self, name: str, value: float) -> None:
-        """Teleport a joint (zero velocity)."""
-        p.resetJointState(self.id, self.joints[name], float(value), 0.0, physicsClientId=self._cid)
+    def set_joint_value(self, name: str, value: float, velocity: float = 0.0) -> None:
+        """Teleport a joint (at ``velocity``, zero by default: the link velocities that
+        :meth:`link_state` reads follow from it)."""
+        p.resetJointState(self.id, self.joints[name], float(value), float(velocity), physicsClientId=self._cid)
 
     def set_resistance(self, joint: str, force: float) -> None:
         """Joint resistance [N or N m]: a velocity motor with target 0 and this maximum force."""
@@ -503,8 +504,13 @@ class SimObject:
                 p.applyExternalForce(self.id, li, (f * axis_w).tolist(), P.tolist(), p.WORLD_FRAME, physicsClientId=cid)
             else:
                 p.applyExternalTorque(self.id, li, (f * axis_w).tolist(), p.WORLD_FRAME, physicsClientId=cid)
+        self.update_latches()
+
+    def update_latches(self) -> None:
+        """Toggle each latch whose joint has passed its latch position going up since the
+        last call (before every physics step; a kinematic dry run calls it itself)."""
         for name, (ji, position, signal) in self._latches.items():
-            q = p.getJointState(self.id, ji, physicsClientId=cid)[0]
+            q = p.getJointState(self.id, ji, physicsClientId=self._cid)[0]
             pressed = q >= position
             if pressed and not self._pressed[name]:
                 self.latch_state[signal] = 1.0 - self.latch_state[signal]

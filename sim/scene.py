@@ -37,7 +37,7 @@ from .platform import PlatformModel
 from .world import World
 
 __all__ = ["Scene", "ObjectKind", "ArticulatedKind", "register_kind", "kind_for", "build_scene",
-           "PlacementError", "PLACEMENTS", "MAX_YAW", "FAR_DISTANCE", "object_model"]
+           "PlacementError", "PLACEMENTS", "MAX_YAW", "FAR_DISTANCE", "object_model", "base_signals"]
 
 PLACEMENTS = ("near", "far")
 MAX_YAW = math.radians(10.0)  #: rad, the object's yaw about facing the robot squarely
@@ -109,6 +109,13 @@ def object_model(kb, obj: str):
     return kind_for(kb, obj).model_from_kb(kb, obj)
 
 
+def base_signals(position, rotation) -> Dict[str, float]:
+    """``robot/base_tilt`` (the angle of the base's z axis from the vertical [rad]) and
+    ``robot/base_height`` (the base origin's height [m]) of a base at this world pose."""
+    tilt = math.acos(max(-1.0, min(1.0, float(rotation[2][2]))))
+    return {"robot/base_tilt": float(tilt), "robot/base_height": float(position[2])}
+
+
 def _rz(yaw: float) -> np.ndarray:
     c, s = math.cos(yaw), math.sin(yaw)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -151,8 +158,7 @@ class Scene:
         ``robot/base_height``: the base origin's height [m]."""
         r = self.robot
         P, R, _ = r.base_state()
-        out = {"robot/base_tilt": float(math.acos(max(-1.0, min(1.0, R[2, 2])))),
-               "robot/base_height": float(P[2])}
+        out = base_signals(P, R)
         if r.description.gripper is not None:
             pads = r.finger_contacts(None)
             out["robot/grip_force"] = min(pads["finger_left"], pads["finger_right"])

@@ -103,6 +103,10 @@ class World:
         Gravity vector [m/s^2], default (0, 0, -9.81).
     ground:
         Load ``pybullet_data/plane.urdf`` at z = 0 (body id in :attr:`plane_id`).
+    visual_shapes:
+        ``False`` loads every URDF without its visual shapes (``URDF_IGNORE_VISUAL_SHAPES``):
+        a world that is never rendered (a kinematic dry run) saves their loading, most of
+        a URDF's load time for meshed robots (1 s of 1.03 s for the panda).
     """
 
     def __init__(
@@ -112,6 +116,7 @@ class World:
         time_step: float = 1.0 / 240.0,
         gravity: Sequence[float] = GRAVITY,
         ground: bool = True,
+        visual_shapes: bool = True,
     ) -> None:
         if gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
             # PyBullet's GUI would print "cannot connect to X server" and exit the process
@@ -121,6 +126,7 @@ class World:
         if self.client < 0:
             raise RuntimeError("could not connect to PyBullet")
         self.gui = bool(gui)
+        self._load_flags = 0 if visual_shapes else p.URDF_IGNORE_VISUAL_SHAPES
         self.time_step = float(time_step)
         self._steps = 0
         self._pre_step: list = []
@@ -173,7 +179,7 @@ class World:
                 basePosition=[float(v) for v in position],
                 baseOrientation=[float(v) for v in orientation],
                 useFixedBase=bool(fixed_base),
-                flags=int(flags),
+                flags=int(flags) | self._load_flags,
                 physicsClientId=self.client,
             )
         if body < 0:
