@@ -40,7 +40,7 @@ def cmd_schema(args) -> int:
 def cmd_run(args) -> int:
     from planner import outputs
     from planner.kb_cli import open_reasoner
-    from planner.plan import resolve_run
+    from planner.plan import dry_run_of, resolve_run
     from planner.runner import RunConfig, RunError, simulate
 
     reasoner = open_reasoner(args)
@@ -53,6 +53,22 @@ def cmd_run(args) -> int:
     if problem:
         _err(problem)
         return EXIT_BAD_INPUT
+    dry = None
+    if not args.no_feasibility_check:  # the geometry before the physics (planner.dry_run)
+        try:
+            dry = dry_run_of(plan, seed=args.seed, placement=args.placement, solver=args.solver)
+        except RunError as exc:
+            _err(str(exc))
+            return EXIT_BAD_INPUT
+        if not dry.ok:
+            what = f"{plan.task} on {plan.object}" if plan.program_source == "knowledge base" \
+                else f"the program {plan.program.name!r}"
+            lines = dry.request_for_help(what)
+            _err(lines[0])
+            print("\n".join(lines[1:]), file=sys.stderr)
+            return EXIT_FAILED
+        if not args.quiet:
+            _err(dry.summary())
     cfg = RunConfig(robot=args.robot, object=plan.object, seed=args.seed, placement=args.placement, gui=args.gui,
                     video=args.video, solver=args.solver, max_sim_time=args.max_time)
     try:  # Ctrl-C or SIGTERM in the simulation ends the run where it is (interrupted)
@@ -85,6 +101,7 @@ def cmd_run(args) -> int:
         "program": plan.program_source,
         "program_name": plan.program.name,
         "feasibility": plan.feasibility,
+        "dry_run": dry.to_json() if dry is not None else None,
         "final_state": result.final_state,
         "sim_time_s": result.sim_time_s,
         "sim_time_budget_s": result.budget_s,
@@ -204,9 +221,14 @@ def build_parser() -> argparse.ArgumentParser:
     f = sub.add_parser("feasible", parents=[kb_opt, task_opt], help="can a robot do a task? (exit 0 yes, 1 no)",
                        description="Exit 0 when the robot can do the task, 1 when it cannot (with the chains "
                        "of what is missing), 2 for bad input. With --robot all: the matrix over every robot "
-                       "(exit 0 when at least one can).")
+                       "(exit 0 when at least one can). With --placement or --seed (a scene) and one simulated "
+                       "robot, a feasible answer is then checked by a kinematic dry run of the program in that "
+                       "scene (exit 1 with the reason when the geometry does not allow it).")
     f.add_argument("--robot", required=True, help="robot, or all")
+    f.add_argument("--seed", type=_seed, default=None,
+                   help="the scene's seed for the dry run (default 0 when --placement is given)")
     f.add_argument("--json", action="store_true", help="JSON output")
+    f.set_defaults(placement=None)  # given or not: a placement names a scene to dry-run
     f.set_defaults(func=kb_cli.cmd_feasible)
 
     a = sub.add_parser("actions", parents=[kb_opt, task_opt], help="the ordered actions of a task for an object")

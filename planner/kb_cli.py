@@ -419,6 +419,10 @@ def _chain(chain) -> str:
 
 @interruptible
 def cmd_feasible(args) -> int:
+    """The symbolic answer; with a scene (``--placement`` or ``--seed``) and one robot,
+    a feasible answer is checked by the kinematic dry run in that scene (planner.dry_run)."""
+    scene = getattr(args, "placement", None) is not None or getattr(args, "seed", None) is not None
+    args.placement = getattr(args, "placement", None) or "near"
     reasoner = open_reasoner(args)
     _names(reasoner, args, allow_all=True)
     if args.robot == "all":
@@ -436,11 +440,18 @@ def cmd_feasible(args) -> int:
         # the matrix is an answer about the task: 0 if some robot can do it
         return EXIT_OK if any(f.feasible for f in rows) else EXIT_FAILED
     f = reasoner.feasibility(args.task, robot=args.robot, obj=args.object, placement=args.placement, part=args.part)
+    dry = None
+    if scene and f.feasible:
+        from planner.plan import geometric_answer
+
+        dry = geometric_answer(reasoner, args, f)
     if args.json:
-        _dump(f.to_json())
+        _dump(dict(f.to_json(), **({"dry_run": dry.to_json()} if dry is not None else {})))
     else:
         print_feasibility(f)
-    return EXIT_OK if f.feasible else EXIT_FAILED
+        for line in dry.lines() if dry is not None else ():
+            print(f"  {line}")
+    return EXIT_OK if f.feasible and (dry is None or dry.ok) else EXIT_FAILED
 
 
 @interruptible

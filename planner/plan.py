@@ -16,7 +16,8 @@ from planner.console import EXIT_BAD_INPUT, EXIT_FAILED, CommandError
 from planner.console import err as _note
 from planner.console import report_program_errors
 
-__all__ = ["RunPlan", "WorldGoal", "resolve_run", "world_goal", "OBJECT_SIDE"]
+__all__ = ["RunPlan", "WorldGoal", "GeometricAnswer", "resolve_run", "kb_plan", "dry_run_of", "geometric_answer",
+           "world_goal", "OBJECT_SIDE"]
 
 #: ends of explanation chains about the object (what the physics will need of it): no
 #: override runs those, since no program can bind a missing feature or open a drawer
@@ -91,17 +92,12 @@ def world_goal(kb, task: str, model, part: Optional[str] = None) -> Optional[Wor
 def resolve_run(args, reasoner) -> RunPlan | int:
     """The plan of ``robohow run`` (planner.cli.cmd_run), or the exit code to stop with (the
     message is printed)."""
-    from controller.language import ProgramError, load_program, program_from_data
+    from controller.language import ProgramError, load_program
     from planner.kb_cli import _names, print_request_for_help
-    from ontology.kb import KnowledgeBaseError
-    from sim.articulated import UnbuildableObjectError
-    from sim.platform import PlatformModel, PlatformModelError
-    from sim.scene import kind_for
 
     task = "open_drawer" if args.task == "drawer" else args.task  # the scenario's old name
     args.task = task
     _names(reasoner, args)
-    kb = reasoner.kb
     obj = args.object or reasoner.default_object(task)
     program_source = "knowledge base"
     if args.program:
@@ -132,8 +128,25 @@ def resolve_run(args, reasoner) -> RunPlan | int:
     elif not args.quiet:
         what = f"{task} on {obj}" if not args.program else f"the program {program.name!r}"
         _note(f"the knowledge base says {args.robot} can do {what}")
+    return kb_plan(reasoner, task, obj=obj, robot=args.robot, placement=args.placement, part=args.part, feasibility=f,
+                   program=program, program_source=program_source)
+
+
+def kb_plan(reasoner, task: str, *, obj: str, robot: str, placement: str, part: Optional[str], feasibility,
+            program=None, program_source: str = "knowledge base") -> RunPlan:
+    """The plan of ``task`` on ``obj`` with ``robot`` from the knowledge base, whose
+    ``feasibility`` the caller has asked: the program it emits (or ``program``, with the
+    platform's safety constraints), the simulation models and the world's goal.
+    CommandError when the robot or the object has no simulation model."""
+    from controller.language import ProgramError, program_from_data
+    from ontology.kb import KnowledgeBaseError
+    from sim.articulated import UnbuildableObjectError
+    from sim.platform import PlatformModel, PlatformModelError
+    from sim.scene import kind_for
+
+    kb = reasoner.kb
     try:
-        platform = PlatformModel.from_kb(kb, args.robot)
+        platform = PlatformModel.from_kb(kb, robot)
     except PlatformModelError as exc:
         raise CommandError(f"cannot run: {exc}") from None
     try:
@@ -143,17 +156,26 @@ def resolve_run(args, reasoner) -> RunPlan | int:
         raise CommandError(f"cannot simulate {obj}: {exc}") from None
     try:
         if program is None:  # the emitted program has the platform's safety constraints
-            data = reasoner.spec(task, robot=args.robot, obj=obj, check=False, placement=args.placement,
-                                 part=args.part)
+            data = reasoner.spec(task, robot=robot, obj=obj, check=False, placement=placement, part=part)
         else:  # a hand-written program runs with them too
-            data = reasoner.with_platform(program.model_dump(mode="json", exclude_unset=True), robot=args.robot)
+            data = reasoner.with_platform(program.model_dump(mode="json", exclude_unset=True), robot=robot)
         program = program_from_data(data)
     except (ProgramError, KnowledgeBaseError) as exc:
-        raise CommandError(f"{args.robot}'s safety constraints do not fit the program: {exc}") from None
-    part = _part_link(kb, args.part)
+        raise CommandError(f"{robot}'s safety constraints do not fit the program: {exc}") from None
+    link = _part_link(kb, part)
     return RunPlan(task=task, object=obj, program=program, program_source=program_source, program_data=data,
-                   feasibility=f.to_json(), platform=platform, models=[model], kinds=[kind],
-                   anchor_role=_placement_role(kb, task), part=part, goal=world_goal(kb, task, model, part))
+                   feasibility=feasibility.to_json(), platform=platform, models=[model], kinds=[kind],
+                   anchor_role=_placement_role(kb, task), part=link, goal=world_goal(kb, task, model, link))
+
+
+def dry_run_of(plan: RunPlan, *, seed: int, placement: str, solver: str = "daqp"):
+    """The kinematic dry run (:mod:`planner.dry_run`) of ``plan`` in the scene its run
+    would build (``seed``, ``placement``, the plan's part); RunError where the run would
+    fail to start."""
+    from planner.dry_run import dry_run
+
+    return dry_run(plan.program, plan.platform, plan.models, kinds=plan.kinds, anchor_role=plan.anchor_role,
+                   part=plan.part, seed=seed, placement=placement, solver=solver)
 
 
 def _part_link(kb, part: Optional[str]) -> Optional[str]:
@@ -168,3 +190,59 @@ def _placement_role(kb, task: str) -> str:
 
     role = kb.graph.value(RH[task], RH.placementRole)
     return kb.name(role) if role is not None else "HandlePoint"
+
+
+@dataclass(frozen=True)
+class GeometricAnswer:
+    """What ``robohow feasible`` adds for a scene: the dry run's verdict (``dry_run``), or
+    why there is none (``skipped``: the robot or the object has no simulation model; the
+    symbolic answer stands), or why the scene itself rules the task out (``error``: the
+    object cannot be placed where the robot acts on it, the program cannot run there)."""
+
+    seed: int
+    placement: str
+    dry_run: object = None  # planner.dry_run.DryRun
+    skipped: str = ""
+    error: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return not self.error and (self.dry_run is None or self.dry_run.ok)
+
+    def lines(self) -> list[str]:
+        where = f"dry run (seed {self.seed}, {self.placement})"
+        if self.skipped:
+            return [f"{where}: none: {self.skipped}"]
+        if self.error:
+            return [f"{where}: NOT feasible in this scene: {self.error}"]
+        d = self.dry_run
+        head = [f"{where}: " + d.summary().removeprefix("dry run: ")]
+        return head + ([f"  {line}" for line in d.reasons()] if not d.ok else [])
+
+    def to_json(self) -> dict:
+        out = {"seed": self.seed, "placement": self.placement, "ok": self.ok}
+        if self.skipped:
+            out["skipped"] = self.skipped
+        if self.error:
+            out["error"] = self.error
+        if self.dry_run is not None:
+            out.update(self.dry_run.to_json(), ok=self.ok)
+        return out
+
+
+def geometric_answer(reasoner, args, feasibility) -> GeometricAnswer:
+    """The dry run of ``args.task`` (``robohow feasible``, one robot) in the scene of
+    ``args.seed`` (default 0) and ``args.placement``, after a feasible ``feasibility``."""
+    from planner.runner import RunError
+
+    seed = 0 if args.seed is None else args.seed
+    obj = args.object or reasoner.default_object(args.task)
+    try:
+        plan = kb_plan(reasoner, args.task, obj=obj, robot=args.robot, placement=args.placement, part=args.part,
+                       feasibility=feasibility)
+    except CommandError as exc:
+        return GeometricAnswer(seed, args.placement, skipped=str(exc))
+    try:
+        return GeometricAnswer(seed, args.placement, dry_run=dry_run_of(plan, seed=seed, placement=args.placement))
+    except RunError as exc:
+        return GeometricAnswer(seed, args.placement, error=str(exc))
