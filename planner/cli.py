@@ -178,6 +178,15 @@ def _positive(kind):
     return parse
 
 
+class _Given(argparse.Action):
+    """Store the value and note that it was given (``args.<dest>_given``): ``feasible
+    --placement near`` names a scene to dry-run, the default does not."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        setattr(namespace, self.dest, values)
+        setattr(namespace, f"{self.dest}_given", True)
+
+
 def build_parser() -> argparse.ArgumentParser:
     from planner import kb_cli
 
@@ -193,7 +202,7 @@ def build_parser() -> argparse.ArgumentParser:
     task_opt.add_argument("--object", help="object acted on (default: the task's own; robohow kb objects)")
     task_opt.add_argument("--part", help="the part acted on, for an object with several alike (a chest's "
                           "drawers; default: the object's rh:defaultPart)")
-    task_opt.add_argument("--placement", choices=("near", "far"), default="near",
+    task_opt.add_argument("--placement", choices=("near", "far"), default="near", action=_Given,
                           help="near: the object in the robot's reach (default); far: 1.5-3 m away, the robot "
                           "goes there first (with the knowledge base's navigate action)")
 
@@ -228,7 +237,6 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--seed", type=_seed, default=None,
                    help="the scene's seed for the dry run (default 0 when --placement is given)")
     f.add_argument("--json", action="store_true", help="JSON output")
-    f.set_defaults(placement=None)  # given or not: a placement names a scene to dry-run
     f.set_defaults(func=kb_cli.cmd_feasible)
 
     a = sub.add_parser("actions", parents=[kb_opt, task_opt], help="the ordered actions of a task for an object")

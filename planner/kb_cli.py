@@ -421,8 +421,7 @@ def _chain(chain) -> str:
 def cmd_feasible(args) -> int:
     """The symbolic answer; with a scene (``--placement`` or ``--seed``) and one robot,
     a feasible answer is checked by the kinematic dry run in that scene (planner.dry_run)."""
-    scene = getattr(args, "placement", None) is not None or getattr(args, "seed", None) is not None
-    args.placement = getattr(args, "placement", None) or "near"
+    scene = getattr(args, "placement_given", False) or getattr(args, "seed", None) is not None
     reasoner = open_reasoner(args)
     _names(reasoner, args, allow_all=True)
     if args.robot == "all":
