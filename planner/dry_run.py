@@ -274,6 +274,10 @@ class _KinematicTruth(SceneTruth):
 
 
 class _Loop:
+    """One dry run in a built scene: the run's controller set-up (planner.runner) on the
+    kinematic model, the stand-in, the state machine; :meth:`run` is the loop of the module
+    docstring."""
+
     def __init__(self, program, platform, scene, solver: str, dt: float, budget: float):
         self.program, self.platform, self.scene, self.dt, self.budget = program, platform, scene, dt, budget
         self.kin = kinematics_of(platform, scene.robot)

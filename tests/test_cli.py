@@ -274,13 +274,16 @@ def test_run_bad_seed_is_a_usage_error():
 
 
 # --- run: the task ends in a failure state (exit 1) -----------------------------------------
+# These programs fail in the kinematic dry run already (tests/test_dry_run.py), which stops
+# before simulating; --no-feasibility-check skips it, so that the simulation's failure path
+# is what they test.
 
 def test_run_unreachable_opening_times_out_subprocess(tmp_path):
     """S.3 waits for an impossible opening; its 3 s timeout ends the task in ``failure``."""
     program = write_program(tmp_path, variant_unreachable_opening())
     out = tmp_path / "out"
     res = robohow("run", "drawer", "--robot", "panda", "--seed", "0", "--program", str(program),
-                  "--out", str(out), "--quiet")
+                  "--out", str(out), "--quiet", "--no-feasibility-check")
     assert res.returncode == 1, res.stdout + res.stderr
     assert res.stdout.startswith("FAILURE: S.1 -> S.2 -> S.3 -> failure")
 
@@ -309,7 +312,7 @@ def test_run_early_timeout_in_process(tmp_path, capsys):
     out = tmp_path / "out"
     program = write_program(tmp_path, variant_short_s1(0.5))
     assert main(["run", "drawer", "--program", str(program), "--out", str(out), "--quiet",
-                 "--solver", "osqp"]) == 1
+                 "--solver", "osqp", "--no-feasibility-check"]) == 1
     assert capsys.readouterr().out.startswith("FAILURE: S.1 -> failure")
     s = json.loads((out / "summary.json").read_text())
     assert s["final_state"] == "failure" and s["success"] is False
@@ -324,7 +327,7 @@ def test_video_writes_animated_gif(tmp_path, capsys):
     out = tmp_path / "out"
     program = write_program(tmp_path, variant_short_s1(0.6))
     rc = main(["run", "drawer", "--robot", "panda", "--seed", "1", "--program", str(program),
-               "--out", str(out), "--video", "--quiet"])
+               "--out", str(out), "--video", "--quiet", "--no-feasibility-check"])
     assert rc == 1
     assert "run.gif" in capsys.readouterr().out
     gif = out / "run.gif"
@@ -339,7 +342,8 @@ def test_video_writes_animated_gif(tmp_path, capsys):
 
 def test_default_output_directory_is_under_runs(tmp_path):
     program = write_program(tmp_path, variant_short_s1(0.2))
-    res = robohow("run", "drawer", "--program", str(program), "--seed", "3", "--quiet", cwd=tmp_path)
+    res = robohow("run", "drawer", "--program", str(program), "--seed", "3", "--quiet", "--no-feasibility-check",
+                  cwd=tmp_path)
     assert res.returncode == 1
     dirs = list((tmp_path / "runs").glob("open_drawer-chest_of_drawers-panda-seed3-*"))
     assert len(dirs) == 1 and (dirs[0] / "summary.json").exists()

@@ -76,6 +76,13 @@ def run(request, tmp_path_factory) -> Run:
 
 # --- summary.json ---------------------------------------------------------------------------
 
+def test_the_dry_run_before_it_took_the_run_s_path(run):
+    """The kinematic dry run (planner/dry_run.py) ran first and went the same way."""
+    d = run.summary["dry_run"]
+    assert d["ok"] is True and d["complete"] is True
+    assert d["path"] == [run.summary["transitions"][0]["from"]] + [tr["to"] for tr in run.summary["transitions"]]
+
+
 def test_run_succeeds_with_the_emitted_program(run):
     s = run.summary
     assert run.rc == 0, (s["final_state"], s["transitions"], s.get("faults"))
