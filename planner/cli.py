@@ -209,12 +209,13 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("run", parents=[kb_opt, task_opt], help="check feasibility, then run a task in simulation",
                        description="Run TASK (open_drawer, or drawer for short) in simulation: the knowledge "
                        "base checks that the robot can do it (else exit 1 with a request for help), emits its "
-                       "program and the simulation builds the object from its model.")
+                       "program, a kinematic dry run checks that the scene's geometry allows it (else exit 1 with "
+                       "the reason) and the simulation builds the object from its model.")
     r.add_argument("--robot", default="panda", help="robot (default panda; simulated: panda, pr2)")
     r.add_argument("--program", help="run this task program (JSON or YAML) instead of the one the knowledge base emits")
     r.add_argument("--no-feasibility-check", action="store_true",
                    help="run even when the knowledge base says the robot cannot (the simulation may "
-                   "measure what the real robot does not)")
+                   "measure what the real robot does not), and without the kinematic dry run first")
     r.add_argument("--seed", type=_seed, default=0, help="scene randomisation seed, ≥ 0 (default 0)")
     r.add_argument("--max-time", type=_seconds, default=None, metavar="S",
                    help="simulated-time budget [s] (default: the sum of the state timeouts + 1; at most 1800)")
