@@ -40,7 +40,7 @@ def cmd_schema(args) -> int:
 def cmd_run(args) -> int:
     from planner import outputs
     from planner.kb_cli import open_reasoner
-    from planner.plan import resolve_run
+    from planner.plan import dry_run_of, resolve_run
     from planner.runner import RunConfig, RunError, simulate
 
     reasoner = open_reasoner(args)
@@ -55,6 +55,22 @@ def cmd_run(args) -> int:
     if problem:
         _err(problem)
         return EXIT_BAD_INPUT
+    dry = None
+    if not args.no_feasibility_check:  # the geometry before the physics (planner.dry_run)
+        try:
+            dry = dry_run_of(plan, seed=args.seed, placement=args.placement, solver=args.solver)
+        except RunError as exc:
+            _err(str(exc))
+            return EXIT_BAD_INPUT
+        if not dry.ok:
+            what = f"{plan.task} on {plan.object}" if plan.program_source == "knowledge base" \
+                else f"the program {plan.program.name!r}"
+            lines = dry.request_for_help(what)
+            _err(lines[0])
+            print("\n".join(lines[1:]), file=sys.stderr)
+            return EXIT_FAILED
+        if not args.quiet:
+            _err(dry.summary())
     cfg = RunConfig(robot=args.robot, object=plan.object, seed=args.seed, placement=args.placement, gui=args.gui,
                     video=args.video, solver=args.solver, max_sim_time=args.max_time)
     try:  # Ctrl-C or SIGTERM in the simulation ends the run where it is (interrupted)
@@ -88,6 +104,7 @@ def cmd_run(args) -> int:
         "program": plan.program_source,
         "program_name": plan.program.name,
         "feasibility": plan.feasibility,
+        "dry_run": dry.to_json() if dry is not None else None,
         "final_state": result.final_state,
         "sim_time_s": result.sim_time_s,
         "sim_time_budget_s": result.budget_s,
@@ -164,6 +181,15 @@ def _positive(kind):
     return parse
 
 
+class _Given(argparse.Action):
+    """Store the value and note that it was given (``args.<dest>_given``): ``feasible
+    --placement near`` names a scene to dry-run, the default does not."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        setattr(namespace, self.dest, values)
+        setattr(namespace, f"{self.dest}_given", True)
+
+
 def build_parser() -> argparse.ArgumentParser:
     from planner import kb_cli
 
@@ -179,19 +205,20 @@ def build_parser() -> argparse.ArgumentParser:
     task_opt.add_argument("--object", help="object acted on (default: the task's own; robohow kb objects)")
     task_opt.add_argument("--part", help="the part acted on, for an object with several alike (a chest's "
                           "drawers; default: the object's rh:defaultPart)")
-    task_opt.add_argument("--placement", choices=("near", "far"), default="near",
+    task_opt.add_argument("--placement", choices=("near", "far"), default="near", action=_Given,
                           help="near: the object in the robot's reach (default); far: 1.5-3 m away, the robot "
                           "goes there first (with the knowledge base's navigate action)")
 
     r = sub.add_parser("run", parents=[kb_opt, task_opt], help="check feasibility, then run a task in simulation",
                        description="Run TASK (open_drawer, or drawer for short) in simulation: the knowledge "
                        "base checks that the robot can do it (else exit 1 with a request for help), emits its "
-                       "program and the simulation builds the object from its model.")
+                       "program, a kinematic dry run checks that the scene's geometry allows it (else exit 1 with "
+                       "the reason) and the simulation builds the object from its model.")
     r.add_argument("--robot", default="panda", help="robot (default panda; simulated: panda, pr2)")
     r.add_argument("--program", help="run this task program (JSON or YAML) instead of the one the knowledge base emits")
     r.add_argument("--no-feasibility-check", action="store_true",
                    help="run even when the knowledge base says the robot cannot (the simulation may "
-                   "measure what the real robot does not)")
+                   "measure what the real robot does not), and without the kinematic dry run first")
     r.add_argument("--seed", type=_seed, default=0, help="scene randomisation seed, ≥ 0 (default 0)")
     r.add_argument("--max-time", type=_seconds, default=None, metavar="S",
                    help="simulated-time budget [s] (default: the sum of the state timeouts + 1; at most 1800)")
@@ -207,8 +234,12 @@ def build_parser() -> argparse.ArgumentParser:
     f = sub.add_parser("feasible", parents=[kb_opt, task_opt], help="can a robot do a task? (exit 0 yes, 1 no)",
                        description="Exit 0 when the robot can do the task, 1 when it cannot (with the chains "
                        "of what is missing), 2 for bad input. With --robot all: the matrix over every robot "
-                       "(exit 0 when at least one can).")
+                       "(exit 0 when at least one can). With --placement or --seed (a scene) and one simulated "
+                       "robot, a feasible answer is then checked by a kinematic dry run of the program in that "
+                       "scene (exit 1 with the reason when the geometry does not allow it).")
     f.add_argument("--robot", required=True, help="robot, or all")
+    f.add_argument("--seed", type=_seed, default=None,
+                   help="the scene's seed for the dry run (default 0 when --placement is given)")
     f.add_argument("--json", action="store_true", help="JSON output")
     f.set_defaults(func=kb_cli.cmd_feasible)
 
