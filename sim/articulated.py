@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from typing import Dict, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
+from .model_reader import ModelReader
 from .world import quiet_stdout as _quiet  # noqa: F401  (imports pybullet silently first)
 import pybullet as p  # noqa: E402
 
@@ -274,47 +275,12 @@ def _inertial(link: LinkModel) -> Tuple[float, np.ndarray, Tuple[float, float, f
     return m, com, tuple(np.maximum(I, 1e-9))
 
 
-class _Reader:
+class _Reader(ModelReader):
     """Reads one object's links, joints and features from an (inferred) KB graph."""
 
     def __init__(self, graph, obj: str):
-        from rdflib import RDF
-
-        from ontology.kb import RH
-
-        self.g, self.RH, self.RDF, self.obj = graph, RH, RDF, obj
-        self.iri = RH[obj]
-        if (self.iri, RDF.type, RH.Object) not in graph:
-            known = sorted(self.local(s) for s in set(graph.subjects(RDF.type, RH.Object)))
-            raise UnbuildableObjectError(f"unknown object {obj!r}; known: {', '.join(known)}")
-
-    def local(self, node) -> str:
-        s, ns = str(node), str(self.RH)
-        return s[len(ns):] if s.startswith(ns) else s
-
-    def fail(self, message: str):
-        raise UnbuildableObjectError(f"{self.obj}: {message}")
-
-    def number(self, node, prop: str, default=None):
-        v = self.g.value(node, self.RH[prop])
-        if v is None:
-            if default is None:
-                self.fail(f"rh:{self.local(node)} has no rh:{prop}; the simulation needs it")
-            return default
-        try:
-            return float(v.toPython())
-        except (TypeError, ValueError):
-            self.fail(f"rh:{self.local(node)} rh:{prop} {v!r} is not a number")
-
-    def text(self, node, prop: str) -> Optional[str]:
-        v = self.g.value(node, self.RH[prop])
-        return None if v is None else str(v)
-
-    def vec(self, node, props) -> Tuple[float, float, float]:
-        return tuple(self.number(node, p, 0.0) for p in props)
-
-    def is_a(self, node, cls: str) -> bool:
-        return (node, self.RDF.type, self.RH[cls]) in self.g
+        super().__init__(graph, obj, "Object", "object", UnbuildableObjectError)
+        self.obj = obj
 
     def model(self, cls) -> ArticulatedModel:
         g, RH = self.g, self.RH

@@ -30,6 +30,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Mapping, Optional, Tuple
 
+from .model_reader import ModelReader
 from .urdf import FootBox, Urdf, UrdfError, mapping_of, parse_numbers, parse_pairs
 
 __all__ = ["PlatformModel", "GripperModel", "Region", "FrameOffset", "PlatformModelError",
@@ -233,47 +234,9 @@ def simulated_platforms(kb) -> list[str]:
                   if g.value(r, RH.baseLinkName) is not None)
 
 
-class _PlatformReader:
+class _PlatformReader(ModelReader):
     def __init__(self, graph, name: str):
-        from rdflib import RDF
-
-        from ontology.kb import RH
-
-        self.g, self.RH, self.RDF, self.name = graph, RH, RDF, name
-        self.iri = RH[name]
-        if (self.iri, RDF.type, RH.Platform) not in graph:
-            known = sorted(self.local(s) for s in set(graph.subjects(RDF.type, RH.Platform)))
-            raise PlatformModelError(f"unknown robot {name!r}; known: {', '.join(known)}")
-
-    def local(self, node) -> str:
-        s, ns = str(node), str(self.RH)
-        return s[len(ns):] if s.startswith(ns) else s
-
-    def fail(self, message: str):
-        raise PlatformModelError(f"{self.name}: {message}")
-
-    def text(self, node, prop: str, *, required: bool = False) -> Optional[str]:
-        v = self.g.value(node, self.RH[prop])
-        if v is None and required:
-            self.fail(f"rh:{self.local(node)} has no rh:{prop}; the simulation needs it")
-        return None if v is None else str(v)
-
-    def number(self, node, prop: str, default: Optional[float] = None) -> Optional[float]:
-        v = self.g.value(node, self.RH[prop])
-        if v is None:
-            if default is None:
-                self.fail(f"rh:{self.local(node)} has no rh:{prop}; the simulation needs it")
-            return default
-        try:
-            return float(v.toPython())
-        except (TypeError, ValueError):
-            self.fail(f"rh:{self.local(node)} rh:{prop} {v!r} is not a number")
-
-    def is_a(self, node, cls: str) -> bool:
-        return (node, self.RDF.type, self.RH[cls]) in self.g
-
-    def vec(self, node, props) -> Vec3:
-        return tuple(self.number(node, p, 0.0) for p in props)
+        super().__init__(graph, name, "Platform", "robot", PlatformModelError)
 
     def model(self) -> PlatformModel:
         g, RH, iri = self.g, self.RH, self.iri

@@ -13,7 +13,6 @@ import os
 import re
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -199,15 +198,6 @@ def test_unknown_names_are_typed_errors(reasoner):
         reasoner.actions("make_coffee")
     with pytest.raises(UnknownNameError, match="unknown object"):
         reasoner.actions("open_drawer", obj="x') , halt, ('")  # never reaches Prolog
-
-
-def test_feasibility_query_is_fast_enough_to_plan_with(reasoner):
-    """Not a speed target (benchmarks/kb.py measures it): a sanity bound on a loaded KB."""
-    reasoner.feasibility("operate_printer", robot="panda")
-    t0 = time.perf_counter()
-    for _ in range(20):
-        reasoner.feasibility("operate_printer", robot="panda")
-    assert (time.perf_counter() - t0) / 20 < 0.05
 
 
 # ------------------------------------------------------------------------------ actions

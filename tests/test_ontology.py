@@ -6,7 +6,6 @@ load (HermiT, ~5 s) is shared by the module; the cache tests add one more.
 from __future__ import annotations
 
 import json
-import math
 import shutil
 from pathlib import Path
 
