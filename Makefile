@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed-stamp
 SUDO   := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 PYTEST_ARGS ?=
 
-.PHONY: demo test setup system-deps bench clean
+.PHONY: demo test test-sweep setup system-deps bench clean
 
 # System packages (Debian/Ubuntu), installed only when missing: python3-venv, a Java
 # runtime for the OWL reasoner (HermiT), SWI-Prolog for the rules (knowledge/, pyswip), and
@@ -39,6 +39,9 @@ demo: setup
 
 test: setup
 	$(BIN)/python -m pytest -q $(PYTEST_ARGS)
+
+test-sweep: setup
+	$(BIN)/python -m pytest -q -m sweep $(PYTEST_ARGS)
 
 bench: setup
 	$(BIN)/python benchmarks/controller_step.py --json

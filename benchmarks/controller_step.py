@@ -309,18 +309,13 @@ def platform_kinematics(snap: Snapshot) -> RobotKinematics:
 
 
 def platform_controller(snap: Snapshot, kin: RobotKinematics, solver: str) -> TaskController:
-    """A TaskController on the platform, with ``planner.runner.run_loop``'s arguments
-    (defaults, velocity limits, force sensor frame); the objects stand where the scene put
-    them."""
-    platform = snap.platform
-    nb = len(kin.base_dofs)
-    sensor = f"robot/{platform.ft_sensor_joint}" if platform.ft_sensor_joint else None
+    """The run's controller (``planner.runner.make_controller``); the objects stand where the
+    scene put them, the wrist reads no wrench."""
+    from planner.runner import make_controller
+
     zero_wrench = np.zeros(6)
-    return TaskController(program_from_data(snap.program_data), kin, objects=snap.objects.__getitem__,
-                          defaults=PlatformDefaults(**dict(platform.control_defaults)), solver=solver,
-                          qdot_limit=np.concatenate([kin.velocity_limits[:nb],
-                                                     [platform.velocity_limit(j) for j in platform.controlled_joints]]),
-                          force_sensor=(sensor, lambda: zero_wrench) if sensor else None)
+    return make_controller(program_from_data(snap.program_data), snap.platform, kin, snap.objects.__getitem__,
+                           solver=solver, wrench=lambda: zero_wrench)
 
 
 def time_closed_loop(snap: Snapshot, task: str, solver: str, steps: int) -> tuple[list[float], dict]:

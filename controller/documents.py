@@ -279,6 +279,8 @@ def parse_yaml(text: str, *, source: Optional[str] = None, max_depth: int = MAX_
         raise DocumentError(f"not valid YAML: {_yaml_problem(e)}", source=source) from None
     except RecursionError:  # a safeguard: the depth cap stops the composer first
         raise DocumentError(f"nested deeper than {max_depth} levels", source=source) from None
+    except (ValueError, OverflowError) as e:  # PyYAML's constructors: 2020-13-45, a 5000-digit int
+        raise DocumentError(f"not valid YAML: {' '.join(str(e).split())[:200]}", source=source) from None
     finally:
         loader.dispose()
 

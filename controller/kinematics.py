@@ -41,6 +41,7 @@ import numpy as np
 import pinocchio as pin
 
 from controller.frames import ZERO_TWIST, FrameState
+from controller.language import BASE_DOFS
 
 
 class KinematicsError(ValueError):
@@ -61,8 +62,6 @@ def _rpy_matrix(rpy) -> np.ndarray:
 
 
 BASE_KINDS = ("fixed", "planar", "floating")
-BASE_DOFS = {"fixed": (), "planar": ("base_x", "base_y", "base_yaw"),
-             "floating": ("base_x", "base_y", "base_z", "base_roll", "base_pitch", "base_yaw")}
 
 
 class RobotKinematics:

@@ -25,6 +25,11 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from controller.documents import DocumentError, read_document
 from controller.geometry import EXPRESSIONS
 
+#: the base variables a joint expression may name, per base kind: velocities in the base
+#: frame (pinocchio's convention for its planar and free-flyer root joints)
+BASE_DOFS = {"fixed": (), "planar": ("base_x", "base_y", "base_yaw"),
+             "floating": ("base_x", "base_y", "base_z", "base_roll", "base_pitch", "base_yaw")}
+
 LANGUAGE_VERSION = 1
 VERSOR_TOLERANCE = 1e-6  # |‖n‖ - 1| allowed for a versor
 

@@ -379,7 +379,7 @@ class Reasoner:
         task, obj = self._task_object(task, obj)
         options = self._options(obj or self.default_object(task), placement, part)
         if action is not None:
-            names = [a["name"] for a in self.actions(task, obj=obj or None, placement=placement)["actions"]]
+            names = [a["name"] for a in self.actions(task, obj=obj or None, placement=placement, part=part)["actions"]]
             self._check(action, set(names), f"action of {task}")
         program = self._json(f"robohow:spec_json({_atom(task)}, {_atom(obj)}, {_atom(action or '')}, "
                              f"{options}, J)")
@@ -433,11 +433,17 @@ def merge_platform(program: dict, fragment: dict) -> dict:
                 current.extend(n for n in names if n not in current)
         mons = task.setdefault("monitors", [])
         mons.extend(m for m in monitors if m not in mons)
-    failure = (out.get("failure") or ["failure"])[0]
-    for state in out.get("states", {}).values():
+    failures = out.get("failure") or ["failure"]
+    rerouted = []
+    for name, state in out.get("states", {}).items():
         transitions = state.setdefault("transitions", {})
         for event in fragment.get("failure_events", []):
-            transitions.setdefault(event, failure)
+            if transitions.get(event, failures[0]) not in failures:  # a program cannot switch safety off
+                rerouted.append(f"{name}: {event} -> {transitions[event]}")
+            transitions.setdefault(event, failures[0])
+    if rerouted:
+        raise KnowledgeBaseError(f"the program sends {fragment.get('robot', 'the platform')}'s safety events "
+                                 f"elsewhere than to failure ({'; '.join(rerouted)})")
     return out
 
 

@@ -293,7 +293,7 @@ def _yaml_mapping(text: str) -> dict:
     except DocumentError as e:
         raise ExtensionError([e.problem]) from None
     if not isinstance(data, dict):
-        from .furniture import TOP_KEYS
+        from .short_form import TOP_KEYS
 
         raise ExtensionError(["not a description: the YAML must be a mapping, of an object (keys "
                               f"{', '.join(TOP_KEYS)}) or of a robot (key robot: ontology/platform_form.py)"])
@@ -302,14 +302,14 @@ def _yaml_mapping(text: str) -> dict:
 
 def yaml_to_turtle(text: str, *, source: str) -> str:
     """Turn a short YAML description into complete OWL Turtle: a piece of furniture (a
-    chest of drawers, a cupboard with a hinged door: :func:`ontology.furniture.read_short_form`)
+    chest of drawers, a cupboard with a hinged door: :func:`ontology.short_form.read_short_form`)
     with its geometry, joints and features, in exact decimal arithmetic on the YAML's digits
     (``0.36 - 0.018 - 0.004 - 0.07`` is written ``0.268``); or a robot (top key ``robot``:
     :mod:`ontology.platform_form`).  ``source`` names the file in the header comment and in
     errors.  Raises :class:`ExtensionError` listing every problem of the YAML, each naming
     its key.
     """
-    from .furniture import ShortFormError, short_form_turtle
+    from .short_form import ShortFormError, short_form_turtle
     from .platform_form import PlatformFormError, is_platform_form, platform_turtle
 
     try:

@@ -186,3 +186,10 @@ class GraphChecker:
             self.err(f"{n}: {len(kinds)} {what} types ({self.shorts(kinds)}); a {what} has exactly one")
         return kinds
 
+    def orphans(self, owned: set[Node], kinds: Sequence[tuple[str, URIRef, str]], owner: str) -> None:
+        """Individuals of the file of a part class that nothing of the file owns (likely a
+        missing rh:has...): ``kinds`` are ``(kind, class, property)``, ``owner`` what owns them."""
+        for kind, cls, prop in kinds:
+            for s in sorted(set(self.g.subjects(RDF.type, None)), key=str):
+                if s not in owned and isinstance(s, URIRef) and self.is_a(s, cls):
+                    self.err(f"{self.short(s)}: a {kind} that no {owner} of this file lists ({prop})")

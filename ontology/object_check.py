@@ -18,6 +18,8 @@ RESERVED_SCENE_NAMES = ("robot", "world")  # frame prefixes the task language al
 _OBJECT_NAME = re.compile(r"[a-z][a-z0-9_]*\Z")
 _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 
+ORPHAN_KINDS = (("link", RH.Link, "rh:hasLink"), ("joint", RH.Joint, "rh:hasJoint"),
+                ("feature", RH.GeometricFeature, "rh:hasFeature"))
 JOINT_TYPES = (RH.FixedJoint, RH.PrismaticJoint, RH.RevoluteJoint)
 FEATURE_TYPES = (RH.PointFeature, RH.VersorFeature, RH.LineFeature, RH.PlaneFeature)
 # coordinates each feature type needs, and what its direction is called in messages
@@ -77,7 +79,7 @@ class ObjectChecker(GraphChecker):
             owned |= self.check_object(obj, scene_names)
         self.unknown_classes(skip=owned)
         if objects:  # without one, every part is an orphan: the message above says it all
-            self.orphans(owned | set(objects))
+            self.orphans(owned | set(objects), ORPHAN_KINDS, "object")
         return self.result()
 
     def parts(self, obj: Node) -> set[Node]:
@@ -291,11 +293,3 @@ class ObjectChecker(GraphChecker):
                  if isinstance(t, URIRef) and RH.Object in self.up(t) and t != RH.Object
                  and (t, OWL.equivalentClass, None) not in self.base}
         return sorted((t for t in types if not any(u != t and t in self.up(u) for u in types)), key=str)
-
-    def orphans(self, owned: set[Node]) -> None:
-        """Links, joints and features must belong to an object (likely a missing rh:has...)."""
-        for kind, cls, prop in (("link", RH.Link, "rh:hasLink"), ("joint", RH.Joint, "rh:hasJoint"),
-                                ("feature", RH.GeometricFeature, "rh:hasFeature")):
-            for s in sorted(set(self.g.subjects(RDF.type, None)), key=str):
-                if s not in owned and isinstance(s, URIRef) and self.is_a(s, cls):
-                    self.err(f"{self.short(s)}: a {kind} that no object of this file lists ({prop})")

@@ -22,6 +22,8 @@ __all__ = ["check_platform_graph"]
 
 _ROBOT_NAME = re.compile(r"[a-z][a-z0-9_]*\Z")
 _REGION_SIZES = (RH.depth, RH.width, RH.height)
+ORPHAN_KINDS = (("component", RH.Component, "rh:hasComponent"), ("frame", RH.RobotFrame, "rh:hasFrame"),
+                ("region", RH.Region, "rh:reachRegion or rh:footprint"))
 
 
 def check_platform_graph(new: Graph, base: KnowledgeBase) -> list[str]:
@@ -63,7 +65,7 @@ class PlatformChecker(GraphChecker):
             owned |= self.check_robot(robot)
         self.unknown_classes(skip=set())
         if robots:
-            self.orphans(owned | set(robots))
+            self.orphans(owned | set(robots), ORPHAN_KINDS, "robot")
         return self.result()
 
     def parts(self, robot: Node) -> set[Node]:
@@ -158,12 +160,3 @@ class PlatformChecker(GraphChecker):
         if erd is None and not os.path.isabs(str(path)):
             self.err(f"{name}: rh:urdfPath {str(path)!r} must be an absolute path (or, with "
                      "rh:simulationModel, a path inside example-robot-data's robots directory)")
-
-    def orphans(self, owned: set[Node]) -> None:
-        """Components, frames and regions must belong to a robot (likely a missing rh:has...)."""
-        for kind, cls, prop in (("component", RH.Component, "rh:hasComponent"),
-                                ("frame", RH.RobotFrame, "rh:hasFrame"),
-                                ("region", RH.Region, "rh:reachRegion or rh:footprint")):
-            for s in sorted(set(self.g.subjects(RDF.type, None)), key=str):
-                if s not in owned and isinstance(s, URIRef) and self.is_a(s, cls):
-                    self.err(f"{self.short(s)}: a {kind} that no robot of this file lists ({prop})")

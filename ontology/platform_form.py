@@ -90,8 +90,9 @@ def platform_turtle(data: dict, *, source: str) -> str:
 
 
 def _brief(value) -> str:
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
+    from controller.documents import brief
+
+    return brief(value)
 
 
 class _Writer:

@@ -201,7 +201,7 @@ def build_parser() -> argparse.ArgumentParser:
     kb_opt.add_argument("--kb", metavar="DIR", help="user knowledge-base layer (default $ROBOHOW_KB, "
                         "else ~/.local/share/robohow/kb)")
     task_opt = argparse.ArgumentParser(add_help=False)
-    task_opt.add_argument("task", help="task: open_drawer, operate_printer, roll_dough (robohow kb tasks)")
+    task_opt.add_argument("task", help="task: open_drawer, open_door, operate_printer, roll_dough (robohow kb tasks)")
     task_opt.add_argument("--object", help="object acted on (default: the task's own; robohow kb objects)")
     task_opt.add_argument("--part", help="the part acted on, for an object with several alike (a chest's "
                           "drawers; default: the object's rh:defaultPart)")
@@ -214,7 +214,7 @@ def build_parser() -> argparse.ArgumentParser:
                        "base checks that the robot can do it (else exit 1 with a request for help), emits its "
                        "program, a kinematic dry run checks that the scene's geometry allows it (else exit 1 with "
                        "the reason) and the simulation builds the object from its model.")
-    r.add_argument("--robot", default="panda", help="robot (default panda; simulated: panda, pr2)")
+    r.add_argument("--robot", default="panda", help="robot (default panda; simulated: panda, pr2, tiago, talos and added ones: robohow kb robots)")
     r.add_argument("--program", help="run this task program (JSON or YAML) instead of the one the knowledge base emits")
     r.add_argument("--no-feasibility-check", action="store_true",
                    help="run even when the knowledge base says the robot cannot (the simulation may "
@@ -272,16 +272,17 @@ def build_parser() -> argparse.ArgumentParser:
     kq.add_argument("--timeout", type=_positive(float), default=10.0, metavar="S",
                     help="stop after S seconds, exit 1 (default 10)")
     kq.set_defaults(func=kb_cli.cmd_kb_query)
-    kadd = ksub.add_parser("add", parents=[kb_opt], help="add an object (Turtle/OWL, or YAML) to the user layer",
-                           description="Check a new object model (required features, unit versors, known joint "
-                           "types, consistency with HermiT) and store it in the user layer; a rejected file "
-                           "exits 2 and leaves the layer as it was.")
-    kadd.add_argument("file", help="object file: .ttl, .owl or .yaml (see examples/)")
+    kadd = ksub.add_parser("add", parents=[kb_opt], help="add objects or a robot (Turtle/OWL, or YAML) to the user layer",
+                           description="Check new object models (required features, unit versors, known joint "
+                           "types) or a robot's platform model (framework, components, frames, its URDF), their "
+                           "consistency with HermiT and that the simulation can use them, and store the file in "
+                           "the user layer; a rejected file exits 2 and leaves the layer as it was.")
+    kadd.add_argument("file", help="object or platform file: .ttl, .owl or .yaml (see examples/)")
     kadd.set_defaults(func=kb_cli.cmd_kb_add)
-    krm = ksub.add_parser("remove", parents=[kb_opt], help="remove an object from the user layer",
-                          description="Delete the user-layer file of an object added with kb add (refused "
-                          "for shipped objects and when another layer file needs it).")
-    krm.add_argument("name", help="object name (robohow kb objects)")
+    krm = ksub.add_parser("remove", parents=[kb_opt], help="remove an added object or robot from the user layer",
+                          description="Delete the user-layer file of an object or robot added with kb add "
+                          "(refused for shipped ones and when another layer file needs it).")
+    krm.add_argument("name", help="object or robot name (robohow kb objects, robohow kb robots)")
     krm.set_defaults(func=kb_cli.cmd_kb_remove)
 
     v = sub.add_parser("validate", help="validate a task program")

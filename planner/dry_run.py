@@ -238,7 +238,7 @@ def dry_run(program: lang.Program, platform, models: Sequence, *, seed: int = 0,
     run would (an object the scene cannot place, a program that cannot run here)."""
     from sim.articulated import UnbuildableObjectError
     from sim.scene import PlacementError, build_scene
-    from sim.world import World
+    from sim.world import LoadError, World
 
     wall0 = time.perf_counter()
     world = World(gui=False, visual_shapes=False)  # never rendered
@@ -246,7 +246,7 @@ def dry_run(program: lang.Program, platform, models: Sequence, *, seed: int = 0,
         try:
             scene = build_scene(world, platform, models, seed=seed, placement=placement,
                                 anchor_role=anchor_role, kinds=kinds, part=part)
-        except (PlacementError, UnbuildableObjectError) as exc:
+        except (PlacementError, UnbuildableObjectError, LoadError) as exc:
             raise RunError(str(exc)) from None
         budget = budget_of(program, RunConfig(max_sim_time=max_sim_time))
         return _Loop(program, platform, scene, solver, 1.0 / control_rate, budget).run(wall0)

@@ -370,16 +370,14 @@ def _usable(kb, added) -> list[str]:
     with a simulation model must set up (else it could be planned but not run); one
     without is for reasoning only."""
     from ontology.kb import RH
-    from sim.platform import PlatformModel, PlatformModelError
 
     problems = []
     for robot in added.robots:
         if kb.graph.value(RH[robot], RH.urdfPath) is None:
             continue
-        try:
-            PlatformModel.from_kb(kb, robot)
-        except PlatformModelError as exc:
-            problems.append(f"the simulation cannot set it up: {exc}")
+        why = settable(kb, robot)
+        if why:
+            problems.append(f"the simulation cannot set it up: {why}")
     for obj in added.objects:
         has_geometry = any(True for link in kb.graph.objects(RH[obj], RH.hasLink)
                            for _ in kb.graph.objects(link, RH.hasShape))
@@ -492,7 +490,7 @@ def cmd_spec(args) -> int:
         f = dataclasses.replace(f, actions=[a for a in f.actions if a.name == args.action],
                                 feasible=not f.platform and all(a.feasible for a in f.actions if a.name == args.action))
     if not f.feasible:
-        print_request_for_help(reasoner, f)
+        print_request_for_help(reasoner, f, placement=args.placement, part=args.part)
         return EXIT_FAILED
     try:
         data = reasoner.spec(args.task, robot=args.robot, obj=args.object, check=False, action=args.action,
@@ -518,7 +516,8 @@ def cmd_spec(args) -> int:
 # ------------------------------------------------------------------------------------------
 # run: feasibility first, a request for help when it is not
 # ------------------------------------------------------------------------------------------
-def print_request_for_help(reasoner, f, *, file=None, override: bool = False, placement: str = "near") -> None:
+def print_request_for_help(reasoner, f, *, file=None, override: bool = False, placement: str = "near",
+                           part: Optional[str] = None) -> None:
     """What the robot cannot do, what would make it possible, and who could do it."""
     file = file or sys.stderr
     what = f"{f.task} on {f.object}" if f.object else f"the program {f.task!r}"
@@ -530,7 +529,7 @@ def print_request_for_help(reasoner, f, *, file=None, override: bool = False, pl
     for line in f.remedies():
         print(f"  - {line}", file=file)
     if f.object:
-        able = [g.robot for g in reasoner.matrix(f.task, obj=f.object, placement=placement) if g.feasible]
+        able = [g.robot for g in reasoner.matrix(f.task, obj=f.object, placement=placement, part=part) if g.feasible]
         if able:
             simulated = simulated_robots(reasoner.kb)
             names = ", ".join(r + ("" if r in simulated else " (not simulated)") for r in able)
@@ -544,6 +543,24 @@ def simulated_robots(kb) -> list[str]:
     from sim.platform import simulated_platforms
 
     return simulated_platforms(kb)
+
+
+def settable(kb, robot: str) -> Optional[str]:
+    """``None`` when the simulation can set ``robot`` up as a run does (its model read from
+    the knowledge base, loaded in a headless PyBullet world, its kinematics built), else why
+    not."""
+    from planner.runner import RunError, kinematics_of
+    from sim.bullet_robot import BulletRobot
+    from sim.platform import PlatformModel, PlatformModelError
+    from sim.world import LoadError, World
+
+    try:
+        platform = PlatformModel.from_kb(kb, robot)
+        with World(visual_shapes=False) as world:
+            kinematics_of(platform, BulletRobot(world, platform))
+    except (PlatformModelError, LoadError, RunError, ValueError) as exc:
+        return str(exc)
+    return None
 
 
 def buildable(kb, obj: str) -> Optional[str]:

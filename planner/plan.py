@@ -115,7 +115,7 @@ def resolve_run(args, reasoner) -> RunPlan | int:
     if not f.feasible and object_side:
         # the override is for what the robot lacks; no program binds a feature the object
         # lacks, and none opens a drawer further than it goes
-        print_request_for_help(reasoner, f, placement=args.placement)
+        print_request_for_help(reasoner, f, placement=args.placement, part=args.part)
         return EXIT_FAILED
     if not f.feasible:
         if args.no_feasibility_check:
@@ -123,7 +123,7 @@ def resolve_run(args, reasoner) -> RunPlan | int:
             for line in f.explanations():
                 print(f"  - {line}", file=sys.stderr)
         else:
-            print_request_for_help(reasoner, f, override=True, placement=args.placement)
+            print_request_for_help(reasoner, f, override=True, placement=args.placement, part=args.part)
             return EXIT_FAILED
     elif not args.quiet:
         what = f"{task} on {obj}" if not args.program else f"the program {program.name!r}"

@@ -56,7 +56,11 @@ class TraceRecorder:
 
 
 class VideoRecorder:
-    """A frame every ``period`` seconds of simulated time, and the last one."""
+    """A frame every ``period`` seconds of simulated time, and the last one; at most
+    :attr:`MAX_FRAMES` (a long run keeps every other frame and doubles the period, so memory
+    stays bounded: 320x240 RGB is 230 kB a frame)."""
+
+    MAX_FRAMES = 600
 
     def __init__(self, scene, period: float = 0.1):
         self.scene, self.period = scene, period
@@ -70,6 +74,9 @@ class VideoRecorder:
         if step.t + 1e-9 >= self._next:
             self.frames.append(self.scene.render())
             self._next += self.period
+            if len(self.frames) >= self.MAX_FRAMES:
+                self.frames = self.frames[::2]
+                self.period *= 2.0
 
     def finish(self) -> list[np.ndarray]:
         self.frames.append(self.scene.render())

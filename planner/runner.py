@@ -281,7 +281,7 @@ def simulate(program: Program, platform, models: Sequence, cfg: RunConfig, *, ki
     from planner.recording import TraceRecorder, VideoRecorder
     from sim.articulated import UnbuildableObjectError
     from sim.scene import PlacementError, build_scene
-    from sim.world import NoDisplayError, World
+    from sim.world import LoadError, NoDisplayError, World
 
     say = progress or (lambda msg: print(msg, file=sys.stderr, flush=True))
     try:
@@ -292,7 +292,7 @@ def simulate(program: Program, platform, models: Sequence, cfg: RunConfig, *, ki
         try:
             scene = build_scene(world, platform, models, seed=cfg.seed, placement=cfg.placement,
                                 anchor_role=anchor_role, kinds=kinds, part=part)
-        except (PlacementError, UnbuildableObjectError) as exc:
+        except (PlacementError, UnbuildableObjectError, LoadError) as exc:
             raise RunError(str(exc)) from None
         truth = SceneTruth(scene)
         all_sources = [truth] + [make(scene, truth) for make in sources]
@@ -316,8 +316,11 @@ def simulate(program: Program, platform, models: Sequence, cfg: RunConfig, *, ki
 def run_program(program: Program, cfg: RunConfig, *, progress: Optional[Callable[[str], None]] = None,
                 kb=None) -> RunResult:
     """Run ``program`` on ``cfg.robot`` with ``cfg.object``, both from the knowledge base
-    (default: the shipped one), without a feasibility check (the command line asks first)."""
-    from ontology.kb import KnowledgeBase
+    (default: the shipped one), with the platform's safety constraints added (as ``run
+    --program`` does) but without a feasibility check (the command line asks first)."""
+    from controller.language import ProgramError, program_from_data
+    from knowledge.reasoner import Reasoner
+    from ontology.kb import KnowledgeBase, KnowledgeBaseError
     from sim.articulated import UnbuildableObjectError
     from sim.platform import PlatformModel, PlatformModelError
     from sim.scene import kind_for
@@ -327,6 +330,8 @@ def run_program(program: Program, cfg: RunConfig, *, progress: Optional[Callable
         platform = PlatformModel.from_kb(kb, cfg.robot)
         kind = kind_for(kb, cfg.object)
         model = kind.model_from_kb(kb, cfg.object)
-    except (PlatformModelError, UnbuildableObjectError) as exc:
+        data = Reasoner(kb).with_platform(program.model_dump(mode="json", exclude_unset=True), robot=cfg.robot)
+        program = program_from_data(data)
+    except (PlatformModelError, UnbuildableObjectError, KnowledgeBaseError, ProgramError) as exc:
         raise RunError(str(exc)) from None
     return simulate(program, platform, [model], cfg, kinds=[kind], progress=progress)

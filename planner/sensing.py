@@ -17,7 +17,7 @@ by a few centimetres goes a few centimetres off: it acts on what it senses.
 """
 from __future__ import annotations
 
-from typing import Callable, Mapping, Optional, Protocol, Sequence, Tuple
+from typing import Callable, Mapping, Protocol, Sequence, Tuple
 
 import numpy as np
 
@@ -122,5 +122,3 @@ class Sensing:
         R_err = est[1] @ R_true.T  # the estimate's error, applied to every link of the object
         return est[0] + R_err @ (P - P_true), R_err @ R, R_err @ v, R_err @ w
 
-    def estimated_pose(self, obj: str) -> Optional[Pose]:
-        return self._estimates.get(obj)

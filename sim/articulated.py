@@ -310,11 +310,21 @@ class _Reader(ModelReader):
         children = [j.child for j in joints]
         if len(set(children)) != len(children):
             self.fail("a link is the child of two joints")
+        if root not in names:
+            self.fail(f"its rh:rootLink rh:{self.local(root)} is not among its rh:hasLink")
         if names[root] in children:
             self.fail("the root link is the child of a joint")
         orphans = sorted(n for n in names.values() if n != names[root] and n not in children)
         if orphans:
             self.fail(f"links {', '.join(orphans)} hang on no joint")
+        parent_of = {j.child: j.parent for j in joints}
+        for name in names.values():  # every link hangs from the root: no cycle of joints
+            seen = set()
+            while name != names[root]:
+                if name in seen:
+                    self.fail(f"the joints make a cycle through link {name} (not connected to the root)")
+                seen.add(name)
+                name = parent_of[name]
         features = []
         for node in sorted(set(g.objects(self.iri, RH.hasFeature)), key=str):
             role, link = g.value(node, RH.hasRole), g.value(node, RH.locatedIn)

@@ -16,8 +16,8 @@ Bases (``PlatformModel.base_kind``):
 * ``floating``: the robot stands free on its feet (box feet from the knowledge base's
   footprints), spawned so that its soles touch the floor in its home posture; only its
   joints are commanded.  With ``joint_drive = position`` the joints follow position motors
-  on the integrated velocity command (velocity motors let a standing humanoid sag and fall,
-  ``shared/notes/humanoid-walking-facts.md``).
+  on the integrated velocity command (velocity motors let a standing humanoid sag and fall:
+  measured with TALOS, whose stance ankle's velocity error grew until it fell).
 """
 from __future__ import annotations
 
@@ -228,7 +228,7 @@ class BulletRobot:
             for follower, mult, off in self._followers.get(name, ()):
                 if follower in self._squeezing:
                     # the opposite finger gets the master's velocity motor and force, so
-                    # that both pads press equally (GripperSpec.squeezing_followers)
+                    # that both pads press equally (GripperModel.squeezing_followers)
                     p.setJointMotorControl2(self.id, self._idx(follower), p.VELOCITY_CONTROL,
                                             targetVelocity=mult * target, force=self.force_limit(name),
                                             physicsClientId=cid)
@@ -315,7 +315,7 @@ class BulletRobot:
         _set_base_link_pose(self.id, [xy[0], xy[1], clearance - lowest], orn, cid)
 
     def _squeeze_target(self, name: str, v: float) -> float:
-        """Target speed for a gripper master (see ``GripperSpec.squeeze_speed``)."""
+        """Target speed for a gripper master (see ``GripperModel.squeeze_speed``)."""
         g = self.description.gripper
         closing = v * self._close_sign
         if closing <= 0.0:

@@ -30,6 +30,8 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Mapping, Optional, Tuple
 
+from controller.language import BASE_DOFS  # the base variables per base kind
+
 from .model_reader import ModelReader
 from .urdf import FootBox, Urdf, UrdfError, mapping_of, parse_numbers, parse_pairs
 
@@ -38,13 +40,6 @@ __all__ = ["PlatformModel", "GripperModel", "Region", "FrameOffset", "PlatformMo
 
 Vec3 = Tuple[float, float, float]
 
-#: names of the controller's base variables (velocities in the base frame, pinocchio's
-#: convention for its planar and free-flyer root joints)
-BASE_DOFS = {
-    "fixed": (),
-    "planar": ("base_x", "base_y", "base_yaw"),
-    "floating": ("base_x", "base_y", "base_z", "base_roll", "base_pitch", "base_yaw"),
-}
 #: QP box of the base variables [m/s, rad/s]: wide; the platform's safety template holds
 #: the real base velocity limits
 BASE_VELOCITY_BOX = {"planar": (1.0, 1.0, 2.0), "floating": (10.0,) * 6}
@@ -129,7 +124,9 @@ class GripperModel:
         return float(_interp(q, qs, ws))
 
     def position_for_width(self, width: float) -> float:
-        qs, ws = zip(*self.width_table)
+        """The inverse of :meth:`width_for_position` (the width falls with the master joint on
+        some grippers: tiago's, TALOS')."""
+        ws, qs = zip(*sorted((w, q) for q, w in self.width_table))
         return float(_interp(width, ws, qs))
 
 

@@ -164,9 +164,6 @@ class Scene:
             out["robot/grip_force"] = min(pads["finger_left"], pads["finger_right"])
         return out
 
-    def step(self, n: int = 1) -> None:
-        self.world.step(n)
-
     def render(self, width: int = 320, height: int = 240) -> np.ndarray:
         """An RGB frame looking at the robot and the object from the side (for run.gif)."""
         base = self.robot.base_state()[0]

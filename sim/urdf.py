@@ -14,8 +14,8 @@ base by its root and tip links).
 * for a wheeled base, three *virtual joints* in front of the root link: prismatic x,
   prismatic y (world axes) and a continuous yaw, from a new fixed root ``world_anchor``.
   PyBullet then moves the base by velocity motors on them and the base stops at walls
-  (see ``shared/notes/mobile-base-facts.md``: a teleported base passes through walls, a
-  driven free base tips over);
+  (measured: a teleported base passes through walls, a base driven free on its wheels tips
+  over);
 * for a foot, a box collision shape (the knowledge base's footprint) in place of its mesh,
   whose contacts touch the floor at 2-4 points only.
 
@@ -36,6 +36,18 @@ __all__ = ["Urdf", "UrdfJoint", "UrdfError", "derived_urdf", "VIRTUAL_BASE_JOINT
 #: PyBullet joints of a wheeled base in the derived URDF (x, y in world axes; yaw)
 VIRTUAL_BASE_JOINTS = ("base_virtual_x", "base_virtual_y", "base_virtual_yaw")
 MOVABLE = ("revolute", "continuous", "prismatic")
+
+
+def _joint(j: ET.Element) -> UrdfJoint:
+    limit, mimic = j.find("limit"), j.find("mimic")
+    get = (lambda key, default: float(limit.get(key, default))) if limit is not None else (lambda k, d: d)
+    return UrdfJoint(
+        name=j.get("name"), type=j.get("type"), parent=j.find("parent").get("link"),
+        child=j.find("child").get("link"),
+        lower=get("lower", 0.0), upper=get("upper", 0.0), effort=get("effort", 0.0),
+        velocity=get("velocity", 0.0),
+        mimic=(mimic.get("joint"), float(mimic.get("multiplier", 1.0)), float(mimic.get("offset", 0.0)))
+        if mimic is not None else None)
 
 
 class UrdfError(ValueError):
@@ -75,22 +87,23 @@ class Urdf:
                                             if l.find("inertial") is None)
         self.joints: dict[str, UrdfJoint] = {}
         for j in self.root_element.findall("joint"):
-            limit = j.find("limit")
-            mimic = j.find("mimic")
-            get = (lambda key, default: float(limit.get(key, default))) if limit is not None else (lambda k, d: d)
-            self.joints[j.get("name")] = UrdfJoint(
-                name=j.get("name"), type=j.get("type"), parent=j.find("parent").get("link"),
-                child=j.find("child").get("link"),
-                lower=get("lower", 0.0), upper=get("upper", 0.0), effort=get("effort", 0.0),
-                velocity=get("velocity", 0.0),
-                mimic=(mimic.get("joint"), float(mimic.get("multiplier", 1.0)), float(mimic.get("offset", 0.0)))
-                if mimic is not None else None)
+            try:
+                self.joints[j.get("name")] = _joint(j)
+            except (AttributeError, TypeError, ValueError) as exc:  # a missing element, a non-number
+                raise UrdfError(f"{self.path}: joint {j.get('name')!r} is malformed ({exc})") from None
         self._joint_of_child = {j.child: j for j in self.joints.values()}
         children = set(self._joint_of_child)
         roots = [l for l in self.links if l not in children]
         if len(roots) != 1:
             raise UrdfError(f"{self.path}: expected one root link, found {roots}")
         self.root_link = roots[0]
+        for link in self.links:  # every link hangs from the root (no cycle: chain() terminates)
+            seen = set()
+            while link != self.root_link:
+                if link in seen or link not in self._joint_of_child:
+                    raise UrdfError(f"{self.path}: link {link!r} is not connected to the root {self.root_link!r}")
+                seen.add(link)
+                link = self._joint_of_child[link].parent
 
     @classmethod
     def read(cls, path: str | os.PathLike) -> "Urdf":

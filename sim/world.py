@@ -13,7 +13,7 @@ from typing import Iterator, Sequence
 
 import numpy as np
 
-__all__ = ["World", "quiet_stdout", "GRAVITY"]
+__all__ = ["World", "quiet_stdout", "GRAVITY", "LoadError", "NoDisplayError"]
 
 GRAVITY = (0.0, 0.0, -9.81)  #: m/s^2, set explicitly (PyBullet's default is zero gravity)
 
@@ -82,6 +82,10 @@ def quiet_stdout(*, stderr: bool = False) -> Iterator[None]:
 with quiet_stdout(stderr=True):
     import pybullet as p  # noqa: E402
     import pybullet_data  # noqa: E402
+
+
+class LoadError(RuntimeError):
+    """PyBullet refused a URDF (the message names the file)."""
 
 
 class NoDisplayError(RuntimeError):
@@ -173,18 +177,18 @@ class World:
     def load_urdf(self, path: str, *, position=(0.0, 0.0, 0.0), orientation=(0.0, 0.0, 0.0, 1.0),
                   fixed_base: bool = True, flags: int = 0) -> int:
         """``p.loadURDF`` with C-level stdout silenced; returns the body id."""
-        with quiet_stdout():
-            body = p.loadURDF(
-                str(path),
-                basePosition=[float(v) for v in position],
-                baseOrientation=[float(v) for v in orientation],
-                useFixedBase=bool(fixed_base),
-                flags=int(flags) | self._load_flags,
-                physicsClientId=self.client,
-            )
-        if body < 0:
-            raise RuntimeError(f"PyBullet could not load {path}")
-        return body
+        try:
+            with quiet_stdout():
+                return p.loadURDF(
+                    str(path),
+                    basePosition=[float(v) for v in position],
+                    baseOrientation=[float(v) for v in orientation],
+                    useFixedBase=bool(fixed_base),
+                    flags=int(flags) | self._load_flags,
+                    physicsClientId=self.client,
+                )
+        except p.error as exc:  # a URDF PyBullet refuses (a missing mesh, a bad element)
+            raise LoadError(f"PyBullet cannot load {path}: {exc}") from None
 
     # ------------------------------------------------------------------ rendering
     def render_rgb(

@@ -9,6 +9,8 @@ JAVA_MISSING_REASON = "HermiT needs a Java runtime (make system-deps installs on
 def pytest_configure(config):
     config.addinivalue_line("markers", "java: reasons with HermiT, which needs a Java runtime "
                             "(skipped without one)")
+    config.addinivalue_line("markers", "sweep: a long scenario sweep over robots and seeds, not in "
+                            "make test (make test-sweep runs them: pytest -m sweep)")
 
 
 def pytest_collection_modifyitems(config, items):

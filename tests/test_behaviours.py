@@ -375,3 +375,18 @@ def test_monitor_runtime_check():
     assert mon.check(0.005) == "approached"
     assert mon.check(0.008) is None
     assert mon.check(math.nan) is None
+
+
+finite_or_inf = st.one_of(st.floats(-10, 10, allow_nan=False), st.just(math.inf), st.just(-math.inf))
+
+
+@settings(max_examples=300, deadline=None)
+@given(y=st.floats(-10, 10, allow_nan=False), lower=finite_or_inf, width=st.floats(0, 5),
+       pole=st.floats(0.1, 20), rate_ff=st.floats(-1, 1))
+def test_the_scalar_position_limit_is_the_reference_law(y, lower, width, pole, rate_ff):
+    """PositionLimit.bounds (scalar arithmetic, the fast path) computes exactly
+    position_limit_bounds, the law its docstring states (also for infinite limits)."""
+    upper = lower + width if math.isfinite(lower) else math.inf
+    got = bh.PositionLimit(lower, upper, pole=pole).bounds(m(y=y, rate_ff=rate_ff))
+    want = bh.position_limit_bounds(y, lower, upper, pole, rate_ff)
+    assert got == (float(want[0]), float(want[1]))

@@ -9,8 +9,8 @@ Where the handle is: the drawer program asks for a horizontal approach (tool z =
 with the tool x along the handle (world y).  With that orientation the panda's wrist must sit
 high: a handle at (0.55, 0, 0.35) is *not reachable within the joint limits* (an IK search,
 L-BFGS-B from 150 random starts inside the limits, stays 2.4 cm / 0.1 rad away; panda_joint6
-would need more than its 3.75 rad upper limit), which is also why sim/robots.py gives the
-panda a handle reach box at z 0.78-0.90 m.  The tests use a handle in that box.
+would need more than its 3.75 rad upper limit), which is also why the knowledge base gives the
+panda a reach region (rh:panda_reach) at z 0.78-0.90 m.  The tests use a handle in that box.
 """
 from __future__ import annotations
 
@@ -382,13 +382,10 @@ def test_holding_at_the_handle_is_quiet(urdf, drawer, solver):
     assert np.max([v["grasp_to_handle"] for v in run.values[-120:]]) < 0.008
 
 
-@pytest.mark.parametrize("solver", [
-    "daqp",
-    pytest.param("osqp", marks=pytest.mark.xfail(strict=True, reason=(
-        "osqp (ADMM, eps 1e-6) cannot always fit the auxiliary level inside the band in "
-        "which the primary is fixed: on some steps it stops at its iteration limit and the "
-        "auxiliary level is dropped (HierarchyResult.truncated_at = 1)"))),
-])
+# osqp (ADMM) may stop at its iteration limit on a lower level and drop it (it did on this
+# program before the approach cone joined S.1; it still does on TALOS' balance steps, see
+# benchmarks/controller_step.py): here both solvers keep every level
+@pytest.mark.parametrize("solver", ["daqp", "osqp"])
 def test_auxiliary_level_is_solved_at_every_step(urdf, drawer, solver):
     run = run_loop(make_kinematics(urdf), drawer, solver=solver, after_transition=3.0)
     assert run.faults == []

@@ -48,7 +48,7 @@ BROKEN = {
 def _says(errors: list[str], fragments: tuple[str, ...]) -> bool:
     return any(all(f in e for f in fragments) for e in errors)
 
-# the shipped chest (ChestModel defaults) in the short form
+# the shipped chest's dimensions in the short form (under another name)
 CHEST_YAML = """\
 object: chest_copy
 label: chest copy

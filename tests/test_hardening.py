@@ -188,7 +188,7 @@ def test_object_file_errors_do_not_render_the_document(tmp_path):
     with pytest.raises(ExtensionError) as info:
         yaml_to_turtle(text, source="big.yaml")
     (error,) = info.value.errors
-    assert error.startswith("drawer.mass: must be a number, not [1.5, 1.5, 1.5, 1.5,") and error.endswith("..."), error
+    assert error.startswith("drawer.mass: must be a number, not [1.5, 1.5, 1.5, 1.5, ...]"), error
     assert len(error) < 200
 
 

@@ -418,7 +418,8 @@ def test_the_shipped_chest_is_what_its_dimensions_give(asserted):
     the added furniture, so what the simulation builds of either follows the same rules."""
     import yaml
 
-    from ontology.furniture import chest_turtle, read_short_form
+    from ontology.furniture import chest_turtle
+    from ontology.short_form import read_short_form
 
     kind, spec = read_short_form(yaml.safe_load(SHIPPED_CHEST_YAML))
     assert kind == "chest"

@@ -14,7 +14,7 @@ from sim.world import World, quiet_stdout
 
 import pybullet as p
 
-ROBOT_NAMES = ["panda", "pr2"]
+ROBOT_NAMES = ["panda", "pr2", "tiago", "talos"]
 pytestmark = pytest.mark.java  # the platform and object models come from the reasoned knowledge base
 
 
@@ -90,10 +90,16 @@ def test_unknown_or_unsimulated_robot_is_explained(kb):
 
 
 @pytest.mark.parametrize("name", ROBOT_NAMES)
-def test_urdf_matches_example_robot_data(models, name):
-    import example_robot_data as erd  # imports pinocchio: fine in a test, not in sim/
+def test_urdf_is_example_robot_datas(models, name):
+    """The platform's URDF is one of example-robot-data's models (TALOS: talos_full_v2, whose
+    gripper fingers are joints), with every driven joint in it."""
+    from sim.platform import erd_robots_dir
+    from sim.urdf import Urdf
 
-    assert os.path.samefile(models[name].urdf, erd.load(name).urdf)
+    d = models[name]
+    assert os.path.commonpath([d.urdf, os.path.realpath(erd_robots_dir())]) == os.path.realpath(erd_robots_dir())
+    urdf = Urdf.read(d.urdf)
+    assert all(urdf.joint(j).movable for j in d.controlled_joints)
 
 
 # ----------------------------------------------------------------------- robot
@@ -123,12 +129,14 @@ def test_home_posture_is_held(world, models, name):
     r = BulletRobot(world, d)
     world.step(120)
     q = r.joint_values()
-    for j, v in d.home.items():
-        assert q[j] == pytest.approx(v, abs=5e-3), j
+    for j, v in d.home.items():  # TALOS stands free: its joints settle under load by < 0.6°
+        assert q[j] == pytest.approx(v, abs=1e-2 if d.base_kind == "floating" else 5e-3), j
 
 
-@pytest.mark.parametrize("name", ROBOT_NAMES)
+@pytest.mark.parametrize("name", [n for n in ROBOT_NAMES if n != "tiago"])  # tiago's Hey5 curls its fingers
 def test_tool_frame_convention(world, models, name):
+    """The generic frames of a parallel gripper (tiago's power grasp closes three fingers
+    around the bar against the palm: no pads on the tool's y axis)."""
     d = models[name]
     r = BulletRobot(world, d)
     g = d.gripper
@@ -167,12 +175,13 @@ def test_tool_frame_convention(world, models, name):
 def test_mimic_followers_track_master(world, models, name):
     d = models[name]
     r = BulletRobot(world, d)
-    m = d.gripper.joints[0]
+    g = d.gripper
+    m, closing = g.joints[0], float(np.sign(g.closed_position - g.open_position))
     for _ in range(60):
-        r.command_velocities([m], [-d.gripper.close_speed])
+        r.command_velocities([m], [closing * g.close_speed])
         world.step(2)
     qm = r.joint_positions([m])[0]
-    assert qm < d.gripper.open_position - 0.2 * abs(d.gripper.open_position - d.gripper.closed_position)
+    assert closing * (qm - g.open_position) > 0.2 * abs(g.open_position - g.closed_position)
     for j, (master, mult, off) in d.mimic.items():
         assert r.joint_positions([j])[0] == pytest.approx(mult * qm + off, abs=0.01), j
 
@@ -350,8 +359,10 @@ def test_scene_deterministic_in_reach_and_on_its_support(kb, models, name):
             sc = build_scene(w, d, [chest], seed=seed)
             P, R, _, _ = sc.link_state("chest/handle_rest")
             anchors.append(P)
+            P0, R0, _ = sc.robot.base_state()  # the reach region is in the base frame
             lo, hi = np.array(d.reach.lower), np.array(d.reach.upper)
-            assert np.all(P >= lo - 1e-9) and np.all(P <= hi + 1e-9)
+            local = R0.T @ (P - P0)
+            assert np.all(local >= lo - 1e-6) and np.all(local <= hi + 1e-6)
             np.testing.assert_allclose(P, sc.anchor, atol=1e-6)
             assert abs(sc.object_yaw - np.pi) <= np.deg2rad(10.0) + 1e-12
             assert R[0, 0] < -np.cos(np.deg2rad(10.0)) + 1e-9  # the handle faces the robot
