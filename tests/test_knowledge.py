@@ -517,3 +517,29 @@ def test_spec_of_one_action(reasoner, capsys, tmp_path):
     assert main(["spec", "operate_printer", "--robot", "panda", "--action", "navigate"]) == 1
     assert "panda has no NavigationController" in capsys.readouterr().err
     assert main(["spec", "open_drawer", "--robot", "panda", "--action", "fly"]) == 2
+
+
+def test_talos_spec_is_pandas_plus_exactly_its_balance(reasoner):
+    """`spec open_drawer --robot talos` differs from `--robot panda` by exactly TALOS' balance
+    template: the same sections plus the balance's own names, every task with them at the
+    same levels, every state with the falls going to failure; nothing of the panda's changed."""
+    panda = reasoner.spec("open_drawer", robot="panda")
+    talos = reasoner.spec("open_drawer", robot="talos")
+    balance = {"com_within_front", "com_within_back", "com_within_left", "com_within_right",
+               "pelvis_level_x", "pelvis_level_y", "pelvis_speed_limit", "pelvis_side_speed_limit",
+               "pelvis_vertical_speed_limit", "pelvis_roll_rate_limit", "pelvis_pitch_rate_limit",
+               "pelvis_yaw_rate_limit"} | {f"hold_{side}_sole_{what}" for side in ("left", "right")
+                                           for what in ("along_x", "along_y", "along_z", "x_vs_up", "y_vs_up", "x_vs_y")}
+    auxiliary = {"centre_com_x", "centre_com_y", "pelvis_upright_x", "pelvis_upright_y"}
+    for section in ("primitives", "expressions", "constraints", "monitors"):
+        assert {k: v for k, v in talos[section].items() if k in panda[section]} == panda[section], section
+    assert set(talos["constraints"]) - set(panda["constraints"]) == balance | auxiliary
+    assert set(talos["monitors"]) - set(panda["monitors"]) == {"tilted_over", "sunk"}
+    for name, task in talos["tasks"].items():
+        mine = panda["tasks"][name]
+        assert set(task["safety"]) - set(mine["safety"]) == balance, name
+        assert set(task["auxiliary"]) - set(mine["auxiliary"]) == auxiliary, name
+        assert task["primary"] == mine["primary"] and set(task["monitors"]) - set(mine["monitors"]) == {"tilted_over", "sunk"}
+    for name, state in talos["states"].items():
+        extra = {k: v for k, v in state["transitions"].items() if k not in panda["states"][name]["transitions"]}
+        assert extra == {"fell": "failure", "fell_down": "failure"}, name
