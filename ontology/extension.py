@@ -33,43 +33,13 @@ file raises :class:`ExtensionError` with one plain-English message per problem a
 the layer directory exactly as it was (it is not even created).  ``robohow kb remove NAME``
 (:func:`remove_entry`) deletes the file of one object or robot again.
 
-The short YAML form
--------------------
-Furniture in a few lines (:mod:`ontology.furniture` writes its links with their geometry,
-joints and features); all lengths in m, masses in kg, forces in N, angles in rad::
-
-    object: bedside_cabinet          # KB name (lower case); IRIs are rh:<object>_body, ...
-    class: ChestOfDrawers            # optional (default ChestOfDrawers, Cabinet with a door)
-    label: bedside cabinet           # optional (default: the name with spaces)
-    description: A small cabinet...  # optional
-    scene_name: cabinet              # optional (default: object): frame prefix, cabinet/handle
-    support_height: 0.40             # optional: it stands on a stand this high (default: the floor)
-    body:   {width: 0.45, depth: 0.35, height: 0.55, wall_thickness: 0.018}
-    drawer: {height: 0.12, clearance: 0.004, mass: 1.2, travel: 0.25, resistance: 5.0}
-    handle: {length: 0.12, thickness: 0.02, standoff: 0.045, friction: 1.0}
-
-``body``: carcass size along x (depth), y (width), z (height) and plate thickness.
-``drawer``: front panel height, gap to the opening, mass (handle included), maximum
-opening (the joint's upper limit) and resistance (friction force of the slide).
-``handle``: bar length, side of its square section, free gap behind it (fingers go
-there), friction coefficient, and optionally ``offset``, its distance from the front's
-centre along y (an off-centre handle).  Several drawers, top to bottom, each with its own
-handle, and the one tasks act on (its features are the chest's rh:defaultPart's)::
-
-    drawers:
-      - {name: top, height: 0.14, clearance: 0.004, mass: 1.5, travel: 0.25, resistance: 6.0,
-         handle: {length: 0.14, thickness: 0.02, standoff: 0.045, friction: 1.0}}
-      - {name: middle, ...}
-    target: middle
-
-A cupboard with a door on a vertical hinge at its left or right edge (as one faces it)
-and a vertical bar handle ``offset`` from the free edge, ``height`` above the door's bottom::
-
-    door: {hinge: left, thickness: 0.018, mass: 1.5, travel: 1.9, resistance: 0.3,
-           handle: {length: 0.12, thickness: 0.02, standoff: 0.04, friction: 1.0, offset: 0.05}}
-
-Unknown keys, missing keys and wrong types are errors naming the key
-(``drawer.travel: missing``), and so are drawers that do not fit in the body.
+The short YAML forms
+--------------------
+Furniture in a few lines (:mod:`ontology.short_form` reads it, :mod:`ontology.furniture`
+writes its links with their geometry, joints and features), a robot in the knowledge base's
+own vocabulary (:mod:`ontology.platform_form`); VOCABULARY.md ("The user layer", "Platform
+models") shows both, ``examples/`` has one of each kind.  Unknown keys, missing keys and
+wrong types are errors naming the key (``drawer.travel: missing``).
 """
 from __future__ import annotations
 

@@ -177,6 +177,33 @@ def test_yaml_errors_name_the_key(edit, message):
     assert isinstance(info.value, KnowledgeBaseError)
 
 
+CUPBOARD = EXAMPLES / "wall_cupboard.yaml"
+
+
+def test_a_door_without_its_optional_keys_and_doors_that_do_not_fit():
+    """damping and clearance are optional; a handle off the door, a bar taller than it and a
+    travel beyond half a turn are errors naming the key."""
+    text = CUPBOARD.read_text()
+    plain = re.sub(r",\s*damping: [0-9.]+", "", text)
+    assert "damping:" not in plain
+    g = rdflib.Graph().parse(data=yaml_to_turtle(plain, source="c.yaml"), format="turtle")
+    assert (None, RH.jointName, Literal("door_joint")) in g
+    for old, new, message in [("offset: 0.05", "offset: 3", "door.handle.offset: 3 m from the free edge is off the"),
+                              ("length: 0.14", "length: 2.0", "door.handle: a 2.0 m bar"),
+                              ("travel: 1.9", "travel: 100", "door.travel: 100 rad must be in (0, pi]")]:
+        assert old in text, old
+        with pytest.raises(ExtensionError) as info:
+            yaml_to_turtle(text.replace(old, new), source="c.yaml")
+        assert any(message in e for e in info.value.errors), info.value.errors
+
+
+def test_the_target_drawer_is_one_of_the_drawers():
+    text = (EXAMPLES / "three_drawer_chest.yaml").read_text().replace("target: middle", "target: fourth")
+    with pytest.raises(ExtensionError) as info:
+        yaml_to_turtle(text, source="c.yaml")
+    assert info.value.errors == ["target: 'fourth' is none of the drawers (top, middle, bottom)"]
+
+
 def test_yaml_lists_every_problem_at_once():
     text = CHEST_YAML.replace(" travel: 0.30,", "").replace("mass: 2.0", "mass: true")
     with pytest.raises(ExtensionError) as info:

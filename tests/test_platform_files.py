@@ -132,7 +132,7 @@ def test_kb_add_robots_remove_a_robot(tmp_path, capsys):
     assert "simulated" in line and f"from {layer / 'tiago_pro.ttl'}" in line
 
     rc, out = _cli("feasible", "open_drawer", "--robot", "tiago_pro", "--kb", str(layer))
-    assert rc == 0 and "feasible" in out
+    assert rc == 0 and out.startswith("open_drawer on chest_of_drawers with tiago_pro: feasible")
     from ontology.extension import load_layered
 
     model = PlatformModel.from_kb(load_layered(layer), "tiago_pro")
