@@ -57,7 +57,9 @@ components:
   - ros_navigation                    # the knowledge base's navigation stack, shared with pr2 and tiago
 
 frames:
-  tool: {parent_link_name: gripper_right_base_link, z: 0.15, yaw: 3.141592653589793}
+  # the grasp centre 0.135 m out of the gripper base: the bar deep between the fingertips (at
+  # 0.15 m it sat at their edge and slid out while pulling: 2 of 6 seeds; now 10 of 10)
+  tool: {parent_link_name: gripper_right_base_link, z: 0.135, yaw: 3.141592653589793}
   hand: {parent_link_name: gripper_right_base_link}
   finger_left: {parent_link_name: gripper_right_fingertip_left_link, x: -0.0125, y: 0.035}
   finger_right: {parent_link_name: gripper_right_fingertip_right_link, x: -0.0125, y: 0.035}

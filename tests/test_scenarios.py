@@ -119,11 +119,12 @@ def test_a_robot_added_from_its_platform_file_opens_the_drawer(tmp_path, layer):
 
 
 # ------------------------------------------------------------------------------ sweeps
-SWEEP = [("open_drawer", None, r, "near", seed) for r in ("panda", "pr2", "tiago", "talos") for seed in range(5)] + \
-        [("open_drawer", None, r, "far", seed) for r in ("pr2", "tiago") for seed in range(5)] + \
-        [("open_drawer", "three_drawer_chest", r, "near", seed) for r in ("panda", "pr2", "tiago", "talos")
+SWEEP = [("open_drawer", None, r, "near", seed) for r in ("panda", "pr2", "tiago", "talos", "tiago_pro")
          for seed in range(5)] + \
-        [("open_door", "wall_cupboard", r, "near", seed) for r in ("panda", "pr2") for seed in range(5)]
+        [("open_drawer", None, r, "far", seed) for r in ("pr2", "tiago", "tiago_pro") for seed in range(5)] + \
+        [("open_drawer", "three_drawer_chest", r, "near", seed) for r in ("panda", "pr2", "tiago", "talos", "tiago_pro")
+         for seed in range(5)] + \
+        [("open_door", "wall_cupboard", r, "near", seed) for r in ("panda", "pr2", "tiago_pro") for seed in range(5)]
 
 
 @pytest.mark.sweep
