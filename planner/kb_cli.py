@@ -233,9 +233,9 @@ def _close_json(args, printed: int) -> None:
 
 
 class _time_limit:
-    """Raise :class:`QueryTimeout` after ``seconds``: in the main thread by SIGALRM, also
-    while rdflib evaluates a query that yields no row for a long time (ORDER BY over a
-    cross product); elsewhere :meth:`check`, called between rows, does it."""
+    """Raise :class:`QueryTimeout` after ``seconds``: in the main thread by SIGALRM (repeated
+    until the query stops), also while rdflib evaluates a query that yields no row for a long
+    time (ORDER BY over a cross product); elsewhere :meth:`check`, called between rows, does it."""
 
     def __init__(self, seconds: float):
         import time
@@ -259,15 +259,21 @@ class _time_limit:
                 raise QueryTimeout()
 
             self.previous = signal.signal(signal.SIGALRM, expire)
-            signal.setitimer(signal.ITIMER_REAL, self.seconds)
+            # and again every 0.2 s: an exception raised while a finalizer runs is swallowed
+            # ("Exception ignored in ..."), so one alarm alone may not stop the query
+            signal.setitimer(signal.ITIMER_REAL, self.seconds, 0.2)
         return self
 
     def __exit__(self, *exc) -> None:
         import signal
 
-        if self.previous is not None:
-            signal.setitimer(signal.ITIMER_REAL, 0)
-            signal.signal(signal.SIGALRM, self.previous)
+        while self.previous is not None:  # a repeated alarm may land here too: clear it anyway
+            try:
+                signal.setitimer(signal.ITIMER_REAL, 0)
+                signal.signal(signal.SIGALRM, self.previous)
+                self.previous = None
+            except QueryTimeout:
+                continue
 
 
 @interruptible
