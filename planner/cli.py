@@ -191,7 +191,7 @@ class _Given(argparse.Action):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from planner import kb_cli
+    from planner import kb_cli, kb_query
 
     p = argparse.ArgumentParser(prog="robohow", description=(
         "Knowledge-driven robot tasks: ask the knowledge base what a robot can do, emit the "
@@ -271,7 +271,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="print at most N rows (default 1000; a cut is said on standard error)")
     kq.add_argument("--timeout", type=_positive(float), default=10.0, metavar="S",
                     help="stop after S seconds, exit 1 (default 10)")
-    kq.set_defaults(func=kb_cli.cmd_kb_query)
+    kq.set_defaults(func=kb_query.cmd_kb_query)
     kadd = ksub.add_parser("add", parents=[kb_opt], help="add objects or a robot (Turtle/OWL, or YAML) to the user layer",
                            description="Check new object models (required features, unit versors, known joint "
                            "types) or a robot's platform model (framework, components, frames, its URDF), their "
