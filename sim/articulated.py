@@ -15,7 +15,12 @@ Physics of the joints:
 * a spring: a force (prismatic) or torque (revolute) ``-k (q - q_rest)`` applied before
   every physics step;
 * a latch: a state that toggles each time the joint passes its latch position going up
-  (pressed in), published as ``<object>/<signal>`` (0 or 1).
+  (pressed in), published as ``<object>/<signal>`` (0 or 1), and shown by an indicator
+  link's colour where the model names one (a status light).
+
+Shapes are seen and touched unless the model says ``rh:visualOnly`` (a textured skin) or
+``rh:collisionOnly`` (the box under it); a mesh brings its texture in its material file, a
+box takes one from ``rh:textureAsset``.
 
 Links of one multibody do not collide with each other (no ``URDF_USE_SELF_COLLISION``): a
 drawer slides through its carcass and only the joint limits bound it.
@@ -57,6 +62,9 @@ class ShapeModel:
     mesh: Optional[str] = None
     scale: float = 1.0
     colour: Tuple[float, float, float, float] = (0.7, 0.7, 0.7, 1.0)
+    visual: bool = True  # seen (rh:collisionOnly false)
+    collision: bool = True  # touched (rh:visualOnly false)
+    texture: Optional[str] = None  # image drawn on it (rh:textureAsset), absolute path
 
     @property
     def volume(self) -> float:
@@ -90,6 +98,7 @@ class JointModel:
     damping: float = 0.0
     spring: Optional[Tuple[float, float]] = None  # (stiffness, rest position)
     latch: Optional[Tuple[float, str]] = None  # (position, signal name)
+    indicator: Optional[Tuple[str, Tuple[float, float, float, float]]] = None  # (link, colour while on)
 
     @property
     def movable(self) -> bool:
@@ -212,8 +221,10 @@ class ArticulatedModel:
                 else:
                     geo = f'<mesh filename="{shape.mesh}" scale="{f([shape.scale] * 3)}"/>'
                 origin = f'<origin xyz="{f(shape.xyz)}" rpy="{f(shape.rpy)}"/>'
-                parts.append(f'<visual>{origin}<geometry>{geo}</geometry><material name="{mat}"/></visual>'
-                             f'<collision>{origin}<geometry>{geo}</geometry></collision>')
+                if shape.visual:
+                    parts.append(f'<visual>{origin}<geometry>{geo}</geometry><material name="{mat}"/></visual>')
+                if shape.collision:
+                    parts.append(f'<collision>{origin}<geometry>{geo}</geometry></collision>')
             mass, com, inertia = _inertial(link)
             parts.insert(0, f'<inertial><origin xyz="{f(com)}" rpy="0 0 0"/><mass value="{mass:.9g}"/>'
                             f'<inertia ixx="{inertia[0]:.9g}" ixy="0" ixz="0" iyy="{inertia[1]:.9g}" iyz="0" '
@@ -345,32 +356,51 @@ class _Reader(ModelReader):
 
     def shape(self, node) -> ShapeModel:
         xyz, rpy = self.vec(node, ("x", "y", "z")), self.vec(node, ("roll", "pitch", "yaw"))
-        colour = self.text(node, "colour") or "0.7 0.7 0.7 1"
-        try:
-            rgba = tuple(float(c) for c in colour.split())
-            if len(rgba) != 4:
-                raise ValueError
-        except ValueError:
-            self.fail(f"rh:{self.local(node)} rh:colour {colour!r} is not four numbers")
+        rgba = self.colour(node, "colour", "0.7 0.7 0.7 1")
+        visual_only, collision_only = self.flag(node, "visualOnly"), self.flag(node, "collisionOnly")
+        if visual_only and collision_only:
+            self.fail(f"rh:{self.local(node)} is both rh:visualOnly and rh:collisionOnly: neither seen nor touched")
+        texture = self.text(node, "textureAsset")
+        if texture is not None:
+            texture = self.asset(node, texture, "texture")
+        common = dict(colour=rgba, visual=not collision_only, collision=not visual_only, texture=texture)
         if self.is_a(node, "BoxShape"):
             size = tuple(self.number(node, p) for p in ("depth", "width", "height"))
             if min(size) <= 0:
                 self.fail(f"rh:{self.local(node)}: a box needs a positive size")
-            return ShapeModel("box", xyz, rpy, size, colour=rgba)
+            return ShapeModel("box", xyz, rpy, size, **common)
         if self.is_a(node, "CylinderShape"):
             r, length = self.number(node, "radius"), self.number(node, "length")
             if r <= 0 or length <= 0:
                 self.fail(f"rh:{self.local(node)}: a cylinder needs a positive radius and length")
-            return ShapeModel("cylinder", xyz, rpy, (r, r, length), colour=rgba)
+            return ShapeModel("cylinder", xyz, rpy, (r, r, length), **common)
         if self.is_a(node, "MeshShape"):
             asset = self.text(node, "meshAsset")
             if asset is None:
                 self.fail(f"rh:{self.local(node)} has no rh:meshAsset")
-            path = asset if os.path.isabs(asset) else os.path.join(ASSET_DIR, asset)
-            if not os.path.isfile(path):
-                self.fail(f"rh:{self.local(node)}: mesh {path} does not exist")
-            return ShapeModel("mesh", xyz, rpy, mesh=path, scale=self.number(node, "scale", 1.0), colour=rgba)
+            return ShapeModel("mesh", xyz, rpy, mesh=self.asset(node, asset, "mesh"),
+                              scale=self.number(node, "scale", 1.0), **common)
         self.fail(f"rh:{self.local(node)} is not a box, cylinder or mesh shape")
+
+    def colour(self, node, prop: str, default: str) -> Tuple[float, float, float, float]:
+        colour = self.text(node, prop) or default
+        try:
+            rgba = tuple(float(c) for c in colour.split())
+            if len(rgba) != 4 or not all(0.0 <= c <= 1.0 for c in rgba):
+                raise ValueError
+        except ValueError:
+            self.fail(f"rh:{self.local(node)} rh:{prop} {colour!r} is not four numbers in [0, 1]")
+        return rgba
+
+    def flag(self, node, prop: str) -> bool:
+        value = self.g.value(node, self.RH[prop])
+        return value is not None and str(value).strip().lower() in ("true", "1")
+
+    def asset(self, node, asset: str, what: str) -> str:
+        path = asset if os.path.isabs(asset) else os.path.join(ASSET_DIR, asset)
+        if not os.path.isfile(path):
+            self.fail(f"rh:{self.local(node)}: {what} {path} does not exist")
+        return path
 
     def joint(self, node, names: dict) -> JointModel:
         g, RH = self.g, self.RH
@@ -396,10 +426,17 @@ class _Reader(ModelReader):
         signal = self.text(node, "latchSignal")
         if math.isfinite(latch) != (signal is not None):
             self.fail(f"rh:{self.local(node)}: a latch needs both rh:latchPosition and rh:latchSignal")
+        indicator = g.value(node, RH.latchIndicator)
+        if indicator is not None:
+            if signal is None:
+                self.fail(f"rh:{self.local(node)}: rh:latchIndicator without a latch")
+            if indicator not in names:
+                self.fail(f"rh:{self.local(node)}: its rh:latchIndicator is not a link of the object")
+            indicator = (names[indicator], self.colour(node, "indicatorColour", "0.1 0.95 0.2 1"))
         return JointModel(name, kind, names[parent], names[child], xyz, rpy, axis, lower, upper,
                           self.number(node, "resistance", 0.0), self.number(node, "damping", 0.0),
                           (k, self.number(node, "springRestPosition", 0.0)) if k else None,
-                          (latch, signal) if signal is not None else None)
+                          (latch, signal) if signal is not None else None, indicator)
 
 
 class SimObject:
@@ -429,8 +466,15 @@ class SimObject:
                 p.changeDynamics(self.id, self.links[link.name], lateralFriction=link.friction, physicsClientId=cid)
         for j in self.movable:
             self.set_resistance(j.name, j.resistance)
+        for link in model.links:
+            for texture in sorted({s.texture for s in link.shapes if s.texture and s.visual}):
+                tex = p.loadTexture(texture, physicsClientId=cid)
+                p.changeVisualShape(self.id, self.links[link.name], textureUniqueId=tex, physicsClientId=cid)
         self._springs = [(self.joints[j.name], self.links[j.child], j) for j in self.movable if j.spring]
         self._latches = {j.name: (self.joints[j.name], j.latch[0], j.latch[1]) for j in self.movable if j.latch}
+        self._indicators = {j.latch[1]: (self.links[j.indicator[0]], j.indicator[1],
+                                         next((s.colour for s in model.link(j.indicator[0]).shapes), (0.3, 0.3, 0.3, 1)))
+                            for j in self.movable if j.latch and j.indicator}
         self.latch_state = {signal: 0.0 for _, _, signal in self._latches.values()}
         self._pressed = {name: False for name in self._latches}
         if self._springs or self._latches:
@@ -490,7 +534,15 @@ class SimObject:
             pressed = q >= position
             if pressed and not self._pressed[name]:
                 self.latch_state[signal] = 1.0 - self.latch_state[signal]
+                self._show(signal)
             self._pressed[name] = pressed
+
+    def _show(self, signal: str) -> None:
+        """Colour the latch's indicator link (a status light) by its state."""
+        if signal in self._indicators:
+            link, on, off = self._indicators[signal]
+            colour = on if self.latch_state[signal] else off
+            p.changeVisualShape(self.id, link, rgbaColor=list(colour), physicsClientId=self._cid)
 
 
 def load_articulated(world: World, model: ArticulatedModel, *, position: Sequence[float], yaw: float) -> SimObject:
