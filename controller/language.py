@@ -385,6 +385,7 @@ class State(_Strict):
     task: str = Field(min_length=1)
     timeout: float = Field(gt=0)  # [s] simulated time; raises the event ``timeout``
     transitions: dict[str, str] = Field(min_length=1)  # event → next state
+    help: str = Field(default="", max_length=2000)  # the request for help when the run fails here
 
 
 BUILTIN_EVENTS = ("timeout", "fault")

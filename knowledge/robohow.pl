@@ -739,7 +739,11 @@ step_entries(Scene, NSteps, Repeat-First, step(I, TaskName, A),
               outcome_target(Out, Next, To) ),
             Transitions),
     lit(A, rh:timeout, Timeout),
-    StateJ = json([task=TaskName, timeout=Timeout, transitions=json(Transitions)]).
+    (   lit(A, rh:helpRequest, H0)  % what to ask when the state fails, {object} named
+    ->  atomic_list_concat(HParts, '{object}', H0), atomic_list_concat(HParts, Scene, Help),
+        StateJ = json([task=TaskName, timeout=Timeout, transitions=json(Transitions), help=Help])
+    ;   StateJ = json([task=TaskName, timeout=Timeout, transitions=json(Transitions)])
+    ).
 
 spec_json(TaskN, ObjN, JSON) :- spec_json(TaskN, ObjN, '', JSON).
 

@@ -20,6 +20,10 @@ generated here from the KB's own numbers, so that the picture agrees with the mo
     atlas.  Written by hand rather than with trimesh: six quads with chosen UVs are
     clearer as text, and PyBullet's box shapes crop and scale a texture on every face.
 
+``office/*.png``
+    Busy textures for the office's walls and distractors (words, blocks, blobs): what the
+    printer's recogniser must not mistake for the printer.
+
 Regenerate with ``python -m ontology.assets`` (deterministic for one Pillow version).
 """
 from __future__ import annotations
@@ -201,6 +205,47 @@ def make_printer_assets(out_dir: Path, front: PrinterFront) -> list[Path]:
     return written + [folder / "printer.mtl", folder / "printer.obj"]
 
 
+#: the office's distractor textures: file -> (background colour, words, seed).  Busy on
+#: purpose: words, blocks and blobs give the printer's recogniser features to reject.
+OFFICE_TEXTURES = {
+    "wall.png": ((226, 222, 210), ("EXIT", "MEETING 3", "FIRE DOOR", "QUIET"), 11),
+    "storage_box.png": ((176, 136, 92), ("FRAGILE", "THIS SIDE UP", "ARCHIVE 2019"), 12),
+    "filing_cabinet.png": ((120, 128, 140), ("FILES A-K", "FILES L-Z", "KEEP LOCKED"), 13),
+    "poster.png": ((240, 240, 236), ("SAFETY FIRST", "ROBOTICS LAB", "PRINT LESS"), 14),
+}
+
+
+def distractor_texture(background, words, *, seed: int, size: int = 512) -> Image.Image:
+    """A busy texture: the words, coloured blocks, blobs and lines on ``background``."""
+    img = Image.new("RGB", (size, size), tuple(background))
+    d = ImageDraw.Draw(img)
+    rng = np.random.default_rng(seed)
+    for _ in range(14):
+        x, y = rng.uniform(0, size, 2)
+        w, h = rng.uniform(20, 110, 2)
+        colour = tuple(int(c) for c in rng.integers(30, 230, 3))
+        (d.rectangle if rng.random() < 0.5 else d.ellipse)([x, y, x + w, y + h], fill=colour)
+    for _ in range(8):
+        x0, y0, x1, y1 = rng.uniform(0, size, 4)
+        d.line([x0, y0, x1, y1], fill=tuple(int(c) for c in rng.integers(0, 120, 3)), width=int(rng.integers(2, 6)))
+    for i, word in enumerate(words):
+        d.text((rng.uniform(10, size * 0.45), 40 + i * size / (len(words) + 0.5)), word,
+               font=_font(int(rng.integers(36, 60))), fill=tuple(int(c) for c in rng.integers(0, 90, 3)))
+    return img
+
+
+def make_office_assets(out_dir: Path) -> list[Path]:
+    """Write the office's textures into ``out_dir/office``; returns the files written."""
+    folder = Path(out_dir) / "office"
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, (background, words, seed) in OFFICE_TEXTURES.items():
+        path = folder / name
+        distractor_texture(background, words, seed=seed).save(path, format="PNG", optimize=False)
+        written.append(path)
+    return written
+
+
 def asset_path(relative: str, *, root: Optional[Path] = None) -> Path:
     """The file of a KB asset path (``rh:modelAsset``, ``rh:frontTextureAsset``)."""
     path = (root or ASSET_DIR) / relative
@@ -219,7 +264,7 @@ def main(argv: Optional[list[str]] = None) -> int:
     ap.add_argument("--out", default=str(ASSET_DIR), help=f"asset directory (default {ASSET_DIR})")
     args = ap.parse_args(argv)
     g = rdflib.Graph().parse(os.fspath(ONTOLOGY_DIR / "objects.ttl"), format="turtle")
-    for path in make_printer_assets(Path(args.out), printer_front_from_kb(g)):
+    for path in make_printer_assets(Path(args.out), printer_front_from_kb(g)) + make_office_assets(Path(args.out)):
         print(path)
     return 0
 

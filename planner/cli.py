@@ -56,7 +56,9 @@ def cmd_run(args) -> int:
         _err(problem)
         return EXIT_BAD_INPUT
     dry = None
-    if not args.no_feasibility_check:  # the geometry before the physics (planner.dry_run)
+    if args.placement == "in_room":
+        _err("no dry run in a room: the robot must find the object before its geometry can be checked")
+    elif not args.no_feasibility_check:  # the geometry before the physics (planner.dry_run)
         try:
             dry = dry_run_of(plan, seed=args.seed, placement=args.placement, solver=args.solver)
         except RunError as exc:
@@ -72,10 +74,10 @@ def cmd_run(args) -> int:
         if not args.quiet:
             _err(dry.summary())
     cfg = RunConfig(robot=args.robot, object=plan.object, seed=args.seed, placement=args.placement, gui=args.gui,
-                    video=args.video, solver=args.solver, max_sim_time=args.max_time)
+                    video=args.video, solver=args.solver, max_sim_time=args.max_time, hide_object=args.hide_object)
     try:  # Ctrl-C or SIGTERM in the simulation ends the run where it is (interrupted)
         result = simulate(plan.program, plan.platform, plan.models, cfg, kinds=plan.kinds,
-                          anchor_role=plan.anchor_role, part=plan.part,
+                          anchor_role=plan.anchor_role, part=plan.part, room=plan.room, sources=plan.sources,
                           progress=None if not args.quiet else (lambda m: None))
     except RunError as exc:
         _err(str(exc))
@@ -87,9 +89,13 @@ def cmd_run(args) -> int:
         return EXIT_BAD_INPUT
     world = None
     if plan.goal is not None:
-        met = plan.goal.met(result.scene_values)
-        world = {"goal": plan.goal.text, "value": result.scene_values.get(plan.goal.value), "met": met}
+        world = plan.goal.to_json(result.scene_values)
     success = result.success and (world is None or bool(world["met"])) and not result.interrupted
+    help_request = None
+    if not result.success and not result.interrupted and result.transitions:
+        failed = plan.program.states.get(result.transitions[-1]["from"])
+        if failed is not None and failed.help:
+            help_request = failed.help + "".join(f"; {name}: {_sensed(s)}" for name, s in result.sensing.items())
     summary = {
         "success": success,
         "robot_success": result.success,
@@ -119,7 +125,10 @@ def cmd_run(args) -> int:
         "fault_count": len(result.faults),
         "control_steps": result.control_steps,
         "steps_with_lower_level_dropped": result.truncated_steps,
+        "help_request": help_request,
     }
+    if result.sensing:
+        summary["sensing"] = result.sensing
     outputs.write_summary(out / "summary.json", summary)
     (out / "program.json").write_text(json.dumps(plan.program_data, indent=2) + "\n")  # the program as run
     outputs.write_trace(out / "trace.csv", result.trace_header, result.trace)
@@ -131,10 +140,13 @@ def cmd_run(args) -> int:
     verdict = "SUCCESS" if success else ("INTERRUPTED" if result.interrupted else "FAILURE")
     print(f"{verdict}: {path} in {result.sim_time_s:.2f} s simulated ({result.wall_time_s:.1f} s wall)")
     if world is not None:
-        print(f"  world: {world['goal']}: measured {world['value']:.4f} -> {'met' if world['met'] else 'NOT met'}"
-              if world["value"] is not None else f"  world: {world['goal']}: not measured")
+        for c in world.get("conditions", [world]):
+            print(f"  world: {c['goal']}: measured {c['value']:.4f} -> {'met' if c['met'] else 'NOT met'}"
+                  if c["value"] is not None else f"  world: {c['goal']}: not measured")
         if result.success and not world["met"]:
             print("  the robot's monitors said it succeeded, but the world says the goal is not reached")
+    if help_request:
+        print(f"  REQUEST FOR HELP: {help_request}")
     for k, v in sorted(result.scene_values.items()):
         if not k.startswith("robot/"):
             print(f"  {k} = {v:.4f}")
@@ -143,6 +155,14 @@ def cmd_run(args) -> int:
     if result.interrupted:
         return EXIT_INTERRUPTED
     return EXIT_OK if success else EXIT_FAILED
+
+
+def _sensed(summary: dict) -> str:
+    """What a perception source saw, in a line (for a request for help)."""
+    parts = [f"{summary.get('images', 0)} images", f"{summary.get('detections', 0)} detections"]
+    if summary.get("false_detections"):
+        parts.append(f"{summary['false_detections']} rejected as implausible")
+    return ", ".join(parts)
 
 
 def _seconds(text: str) -> float:
@@ -205,9 +225,10 @@ def build_parser() -> argparse.ArgumentParser:
     task_opt.add_argument("--object", help="object acted on (default: the task's own; robohow kb objects)")
     task_opt.add_argument("--part", help="the part acted on, for an object with several alike (a chest's "
                           "drawers; default: the object's rh:defaultPart)")
-    task_opt.add_argument("--placement", choices=("near", "far"), default="near", action=_Given,
-                          help="near: the object in the robot's reach (default); far: 1.5-3 m away, the robot "
-                          "goes there first (with the knowledge base's navigate action)")
+    task_opt.add_argument("--placement", choices=("near", "far", "in_room"), default=None, action=_Given,
+                          help="near: the object in the robot's reach; far: 1.5-3 m away, the robot "
+                          "goes there first (with the knowledge base's navigate action); in_room: in the task's "
+                          "room, out of the robot's view (default: the task's rh:defaultPlacement, else near)")
 
     r = sub.add_parser("run", parents=[kb_opt, task_opt], help="check feasibility, then run a task in simulation",
                        description="Run TASK (open_drawer, or drawer for short) in simulation: the knowledge "
@@ -227,6 +248,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--overwrite", action="store_true", help="clear a non-empty --out directory first")
     r.add_argument("--gui", action="store_true", help="open a PyBullet window")
     r.add_argument("--video", action="store_true", help="also write run.gif")
+    r.add_argument("--hide-object", action="store_true",
+                   help="a test of failure: the task's object is invisible to every camera (it is still there to touch)")
     r.add_argument("--solver", default="daqp", choices=("daqp", "osqp"), help="QP back end (default daqp)")
     r.add_argument("--quiet", action="store_true", help="no progress output")
     r.set_defaults(func=cmd_run)

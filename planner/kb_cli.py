@@ -71,6 +71,16 @@ def _names(reasoner, args, *, robot: bool = True, allow_all: bool = False) -> No
                                        f"(its parts: {', '.join(known) or 'none: it has one'})")
     except UnknownNameError as exc:
         raise CommandError(str(exc)) from None
+    if hasattr(args, "placement") and args.placement is None:  # the task's own, else near
+        args.placement = default_placement(reasoner.kb, args.task)
+
+
+def default_placement(kb, task: str) -> str:
+    """The task's rh:defaultPlacement, else ``near``."""
+    from ontology.kb import RH
+
+    placement = kb.graph.value(RH[task], RH.defaultPlacement)
+    return kb.name(placement) if placement is not None else "near"
 
 
 def _dump(data) -> None:

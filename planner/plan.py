@@ -16,7 +16,7 @@ from planner.console import EXIT_BAD_INPUT, EXIT_FAILED, CommandError
 from planner.console import err as _note
 from planner.console import report_program_errors
 
-__all__ = ["RunPlan", "WorldGoal", "GeometricAnswer", "resolve_run", "kb_plan", "dry_run_of", "geometric_answer",
+__all__ = ["RunPlan", "WorldGoal", "GoalCondition", "GeometricAnswer", "resolve_run", "kb_plan", "dry_run_of", "geometric_answer",
            "world_goal", "OBJECT_SIDE"]
 
 #: ends of explanation chains about the object (what the physics will need of it): no
@@ -26,9 +26,9 @@ OBJECT_SIDE = ("no_feature", "beyond_limit", "wrong_joint_type", "no_moving_join
 
 
 @dataclass(frozen=True)
-class WorldGoal:
-    """The task's goal as the simulated world measures it: ``value`` (a published name,
-    ``chest/drawer_joint``) at least ``lower`` (and at most ``upper`` when given)."""
+class GoalCondition:
+    """One condition of a task's goal as the simulated world measures it: ``value`` (a
+    published name, ``chest/drawer_joint``) at least ``lower`` (and at most ``upper``)."""
 
     value: str
     lower: Optional[float] = None
@@ -40,6 +40,34 @@ class WorldGoal:
         if v is None:
             return None
         return (self.lower is None or v >= self.lower) and (self.upper is None or v <= self.upper)
+
+
+@dataclass(frozen=True)
+class WorldGoal:
+    """A task's goal in the world: every one of its conditions holds."""
+
+    conditions: tuple
+
+    @property
+    def text(self) -> str:
+        return " and ".join(c.text for c in self.conditions)
+
+    def met(self, values: dict) -> Optional[bool]:
+        """True when every condition holds, None when one is not measured."""
+        verdicts = [c.met(values) for c in self.conditions]
+        return None if any(v is None for v in verdicts) else all(verdicts)
+
+    def to_json(self, values: dict) -> dict:
+        """summary.json's ``world``: the goal, what was measured, met; a goal of several
+        conditions lists each under ``conditions``."""
+        out = {"goal": self.text, "met": self.met(values)}
+        if len(self.conditions) == 1:
+            out["value"] = values.get(self.conditions[0].value)
+        else:
+            out["value"] = None
+            out["conditions"] = [{"goal": c.text, "value": values.get(c.value), "met": c.met(values)}
+                                 for c in self.conditions]
+        return out
 
 
 @dataclass
@@ -57,36 +85,38 @@ class RunPlan:
     part: Optional[str] = None  # the link of the part acted on (None: the object's default)
     goal: Optional[WorldGoal] = None
     notes: list = field(default_factory=list)
+    room: object = None  # sim.scene.RoomSetting of an in_room placement
+    sources: list = field(default_factory=list)  # factories f(scene, truth) -> Source (perception)
 
 
 def world_goal(kb, task: str, model, part: Optional[str] = None) -> Optional[WorldGoal]:
-    """The task's rh:hasGoal for the object ``model``: the joint that moves the feature
-    playing its rh:goalRole, at least rh:lower (or a published value rh:goalValue)."""
+    """The task's rh:hasGoal for the object ``model``, every one of them: the joint that
+    moves the feature playing its rh:goalRole (or a published value rh:goalValue) at least
+    rh:lower; None when the task has none the object can be judged by."""
     from ontology.kb import RH
 
     g = kb.graph
-    goal = g.value(RH[task], RH.hasGoal)
-    if goal is None:
-        return None
+    conditions = []
+    for goal in sorted(g.objects(RH[task], RH.hasGoal), key=str):
+        def num(prop):
+            v = g.value(goal, RH[prop])
+            return None if v is None else float(v.toPython())
 
-    def num(prop):
-        v = g.value(goal, RH[prop])
-        return None if v is None else float(v.toPython())
-
-    lower, upper = num("lower"), num("upper")
-    value = g.value(goal, RH.goalValue)
-    if value is not None:
-        name = str(value).replace("{object}", model.scene_name)
-    else:
-        role = g.value(goal, RH.goalRole)
-        feature = model.feature(kb.name(role), part) if role is not None else None
-        joint = model.moving_joint(feature.link) if feature is not None else None
-        if joint is None:
-            return None
-        name = f"{model.scene_name}/{joint.name}"
-    bounds = " and ".join(x for x in (f">= {lower:g}" if lower is not None else "",
-                                      f"<= {upper:g}" if upper is not None else "") if x)
-    return WorldGoal(name, lower, upper, f"{name} {bounds}")
+        lower, upper = num("lower"), num("upper")
+        value = g.value(goal, RH.goalValue)
+        if value is not None:
+            name = str(value).replace("{object}", model.scene_name)
+        else:
+            role = g.value(goal, RH.goalRole)
+            feature = model.feature(kb.name(role), part) if role is not None else None
+            joint = model.moving_joint(feature.link) if feature is not None else None
+            if joint is None:
+                continue
+            name = f"{model.scene_name}/{joint.name}"
+        bounds = " and ".join(x for x in (f">= {lower:g}" if lower is not None else "",
+                                          f"<= {upper:g}" if upper is not None else "") if x)
+        conditions.append(GoalCondition(name, lower, upper, f"{name} {bounds}"))
+    return WorldGoal(tuple(conditions)) if conditions else None
 
 
 def resolve_run(args, reasoner) -> RunPlan | int:
@@ -162,6 +192,8 @@ def kb_plan(reasoner, task: str, *, obj: str, robot: str, placement: str, part: 
         program = program_from_data(data)
     except (ProgramError, KnowledgeBaseError) as exc:
         raise CommandError(f"{robot}'s safety constraints do not fit the program: {exc}") from None
+    room = room_setting(kb, task, platform) if placement == "in_room" else None
+    sources = perception_sources(kb, program, platform, model, obj)
     link = _part_link(kb, part)
     # the world judges the task's goal; a hand-written program is judged by it when it is
     # that task (its name), not when it does something else in the task's scene
@@ -170,7 +202,76 @@ def kb_plan(reasoner, task: str, *, obj: str, robot: str, placement: str, part: 
     return RunPlan(task=task, object=obj, program=program, program_source=program_source, program_data=data,
                    feasibility=feasibility.to_json(), platform=platform, models=[model], kinds=[kind],
                    anchor_role=_placement_role(kb, task), part=link,
-                   goal=world_goal(kb, task, model, link) if judged else None, notes=notes)
+                   goal=world_goal(kb, task, model, link) if judged else None, notes=notes, room=room,
+                   sources=sources)
+
+
+def room_setting(kb, task: str, platform):
+    """The room of ``task`` (rh:takesPlaceIn) with its furnishings' models, for an in_room
+    placement; CommandError when the task has none or the room cannot be built."""
+    import math
+
+    from ontology.kb import RH
+    from sim.articulated import UnbuildableObjectError
+    from sim.room import RoomModel
+    from sim.scene import RoomSetting, kind_for
+
+    room = kb.graph.value(RH[task], RH.takesPlaceIn)
+    if room is None:
+        raise CommandError(f"{task} takes place in no room (rh:takesPlaceIn): the in_room placement needs one")
+    try:
+        model = RoomModel.from_kb(kb, kb.name(room))
+        furnishings = {}
+        for name in model.furnishings:
+            kind = kind_for(kb, name)
+            furnishings[name] = (kind.model_from_kb(kb, name), kind)
+    except UnbuildableObjectError as exc:
+        raise CommandError(f"cannot build {task}'s room: {exc}") from None
+    hfov = platform.camera.hfov if platform.camera is not None else math.radians(75.0)
+    return RoomSetting(model, furnishings, hfov)
+
+
+def perception_sources(kb, program, platform, model, obj: str) -> list:
+    """The perception sources the program needs: model-based recognition of ``obj`` when a
+    monitor reads ``<object>/detected`` (the robot's camera, the object's recognition model
+    from the knowledge base).  CommandError when the robot has no camera or the object no
+    recognition model."""
+    wanted = f"{model.scene_name}/detected"
+    if not any(m.type == "external" and m.variable == wanted for m in program.monitors.values()):
+        return []
+    from perception.recognition import PlanarModel, PlanarRecogniser, RecognitionModelError
+    from perception.source import camera_intrinsics
+
+    if platform.camera is None:
+        raise CommandError(f"the program watches {wanted}, but {platform.name} has no camera with a "
+                           "rh:cameraFrame to see it with")
+    try:
+        recognition_model = PlanarModel.from_kb(kb, obj)
+    except RecognitionModelError as exc:
+        raise CommandError(f"the program watches {wanted}, but {obj} cannot be recognised: {exc}") from None
+    recogniser = PlanarRecogniser(recognition_model, camera_intrinsics(platform.camera))
+    return [_recognition_factory(model.scene_name, recogniser, platform.camera)]
+
+
+def _recognition_factory(scene_name: str, recogniser, camera):
+    """f(scene, truth) -> RecognitionSource over the scene's robot camera and renderer."""
+    def make(scene, truth):
+        from perception.camera import Pose
+        from perception.source import RecognitionSource, camera_intrinsics
+        from sim.camera import render
+
+        intrinsics = camera_intrinsics(camera)
+        body = scene.objects[scene_name]
+
+        def camera_pose():
+            return Pose.of(*scene.robot.frame_pose(camera.frame))
+
+        return RecognitionSource(scene_name, recogniser, camera_pose,
+                                 # no shadows: half the cost, and recognition does not need them
+                                 lambda pose: render(scene.world.client, pose.position, pose.rotation, intrinsics,
+                                                     shadow=False),
+                                 lambda: Pose.of(*body.link_pose(body.model.root)))
+    return make
 
 
 def dry_run_of(plan: RunPlan, *, seed: int, placement: str, solver: str = "daqp"):

@@ -2,7 +2,9 @@
 
 :class:`TraceRecorder` keeps the rows of ``trace.csv``: time, state, the value of every
 expression of the program, every monitored value, every constraint's set-point, the force
-along force-regulated constraints, the values the sources publish and the QP residuals.
+along force-regulated constraints, the values the sources publish, the QP residuals and
+what the sources record against the simulation's truth (``truth.*``: a pose estimate's
+error).
 :class:`VideoRecorder` keeps frames for ``run.gif``.  Neither is part of the loop: a run
 without video has no video recorder.
 """
@@ -38,6 +40,7 @@ class TraceRecorder:
         self.header = (["t", "state"] + self.exprs + [f"monitor.{m}" for m in self.monitors]
                        + [f"setpoint.{c}" for c in self.constraints] + [f"force.{c}" for c in self.forces]
                        + [f"scene.{k}" for k in self.published] + ["qp.primary_residual", "qp.auxiliary_residual"])
+        self.diagnostics: list[str] | None = None  # the sources' truth columns, from the first step
 
     def record(self, step) -> None:
         c, program, external = self.controller, self.program, step.external
@@ -52,6 +55,10 @@ class TraceRecorder:
         row.extend(external.get(k, math.nan) for k in self.published)
         residuals = step.result.residuals if step.result is not None else {}
         row.extend((residuals.get("primary", math.nan), residuals.get("auxiliary", math.nan)))
+        if self.diagnostics is None:
+            self.diagnostics = sorted(step.diagnostics)
+            self.header += [f"truth.{k}" for k in self.diagnostics]
+        row.extend(step.diagnostics.get(k, math.nan) for k in self.diagnostics)
         self.rows.append(row)
 
 

@@ -58,6 +58,7 @@ class RunConfig:
     solver: str = "daqp"
     control_rate: float = 120.0  # [Hz]
     max_sim_time: float | None = None  # [s]; default: the sum of the state timeouts + 1, capped
+    hide_object: bool = False  # the task's object invisible to cameras (a test of a search that fails)
 
 
 @dataclass
@@ -79,6 +80,7 @@ class RunResult:
     interrupted: bool = False
     budget_s: float = 0.0
     scene: dict = field(default_factory=dict)  # what the scene drew (anchor, yaw, placement)
+    sensing: dict = field(default_factory=dict)  # the perception sources' records, by source
 
 
 @dataclass
@@ -92,6 +94,7 @@ class LoopState:
     result: Optional[StepResult]
     external: dict
     finished: bool
+    diagnostics: dict = field(default_factory=dict)  # the sources' errors against the truth (for the record)
 
 
 class Recorder(Protocol):
@@ -234,7 +237,8 @@ def run_loop(program: Program, platform, scene, sensing: Sensing, recorders: Seq
                 truncated += 1
             # a terminal state stops the robot (mimic joints follow in the simulation)
             robot.command(np.zeros(kin.n) if machine.finished else result.qdot, dt)
-            step = LoopState(t, machine.state, machine, controller, result, external, machine.finished)
+            step = LoopState(t, machine.state, machine, controller, result, external, machine.finished,
+                             sensing.diagnostics())
             for rec in recorders:
                 rec.record(step)
             if machine.finished:
@@ -273,11 +277,12 @@ def run_loop(program: Program, platform, scene, sensing: Sensing, recorders: Seq
 
 def simulate(program: Program, platform, models: Sequence, cfg: RunConfig, *, kinds: Sequence = (),
              sources: Sequence[Callable] = (), anchor_role: str = "HandlePoint", part: Optional[str] = None,
-             progress: Optional[Callable[[str], None]] = None) -> RunResult:
+             room=None, progress: Optional[Callable[[str], None]] = None) -> RunResult:
     """Build the world and the scene (``models``: the task's objects, its own first; their
     kinds), run ``program`` on ``platform`` and record the trace (and the video with
     ``cfg.video``).  ``sources`` are factories ``f(scene, truth) -> Source`` added after the
-    simulation's truth (later ones override earlier ones)."""
+    simulation's truth (later ones override earlier ones); ``room`` the room of an
+    ``in_room`` placement (``sim.scene.RoomSetting``)."""
     from planner.recording import TraceRecorder, VideoRecorder
     from sim.articulated import UnbuildableObjectError
     from sim.scene import PlacementError, build_scene
@@ -291,9 +296,11 @@ def simulate(program: Program, platform, models: Sequence, cfg: RunConfig, *, ki
     try:
         try:
             scene = build_scene(world, platform, models, seed=cfg.seed, placement=cfg.placement,
-                                anchor_role=anchor_role, kinds=kinds, part=part)
+                                anchor_role=anchor_role, kinds=kinds, part=part, room=room)
         except (PlacementError, UnbuildableObjectError, LoadError) as exc:
             raise RunError(str(exc)) from None
+        if cfg.hide_object:
+            scene.objects[models[0].scene_name].hide()
         truth = SceneTruth(scene)
         all_sources = [truth] + [make(scene, truth) for make in sources]
 
@@ -306,6 +313,7 @@ def simulate(program: Program, platform, models: Sequence, cfg: RunConfig, *, ki
         recorders = [trace] + ([VideoRecorder(scene)] if cfg.video else [])
         result = run_loop(program, platform, scene, sensing, recorders, cfg, say=say)
         result.trace_header, result.trace = trace.header, trace.rows
+        result.sensing = {s.name: s.summary() for s in all_sources if hasattr(s, "summary")}
         if cfg.video:
             result.frames = recorders[1].finish()
         return result

@@ -13,11 +13,13 @@ an object's root link).  The run loop knows sources only through :class:`Source`
 ``<object>/<link>`` is then the link as the robot believes it: the true pose of the link
 relative to its object's root, carried by the root pose the last source estimated
 (T_link = T_root_est · T_root⁻¹ · T_link).  A robot that acts on an estimate that is off
-by a few centimetres goes a few centimetres off: it acts on what it senses.
+by a few centimetres goes a few centimetres off: it acts on what it senses.  An object a
+source tracks but has not found yet has no frame: its links read NaN (expressions on it are
+unknown, and a program must not act on them before a monitor says it was found).
 """
 from __future__ import annotations
 
-from typing import Callable, Mapping, Protocol, Sequence, Tuple
+from typing import Callable, Mapping, Optional, Protocol, Sequence, Tuple
 
 import numpy as np
 
@@ -38,8 +40,9 @@ class Source(Protocol):
     def values(self) -> Mapping[str, float]:
         """The external values it publishes now, by name."""
 
-    def object_poses(self) -> Mapping[str, Pose]:
-        """Its current estimates of objects' root poses, by object (scene) name."""
+    def object_poses(self) -> Mapping[str, Optional[Pose]]:
+        """Its current estimates of objects' root poses, by object (scene) name; ``None``
+        for an object it tracks but has not found yet (the robot does not know where it is)."""
 
 
 class SceneTruth:
@@ -81,6 +84,10 @@ class OffsetSource:
         return {self.obj: (P + self.offset, R)}
 
 
+_NAN3 = np.full(3, np.nan)
+_UNKNOWN: LinkState = (_NAN3, np.full((3, 3), np.nan), _NAN3, _NAN3)
+
+
 class Sensing:
     """The sources of one run, merged (later over earlier), and the object frames they imply.
 
@@ -109,13 +116,24 @@ class Sensing:
     def values(self) -> Mapping[str, float]:
         return self._values
 
+    def diagnostics(self) -> dict:
+        """What the sources record against the simulation's truth (an estimate's error):
+        for the trace, never for the program."""
+        out: dict = {}
+        for source in self.sources:
+            if hasattr(source, "diagnostics"):
+                out.update(source.diagnostics())
+        return out
+
     def frame(self, name: str) -> LinkState:
         """``<object>/<link>`` as the robot believes it (module docstring)."""
         P, R, v, w = self._link_state(name)
         obj = name.partition("/")[0]
-        est = self._estimates.get(obj)
-        if est is None:
+        if obj not in self._estimates:
             return P, R, v, w
+        est = self._estimates[obj]
+        if est is None:  # tracked, not found yet
+            return _UNKNOWN
         P_true, R_true = self._root_pose(obj)
         if est[0] is P_true:
             return P, R, v, w

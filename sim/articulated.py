@@ -15,7 +15,8 @@ Physics of the joints:
 * a spring: a force (prismatic) or torque (revolute) ``-k (q - q_rest)`` applied before
   every physics step;
 * a latch: a state that toggles each time the joint passes its latch position going up
-  (pressed in), published as ``<object>/<signal>`` (0 or 1), and shown by an indicator
+  (pressed in) after having come back below half of it (a finger resting on the button
+  does not toggle it back and forth), published as ``<object>/<signal>`` (0 or 1), and shown by an indicator
   link's colour where the model names one (a status light).
 
 Shapes are seen and touched unless the model says ``rh:visualOnly`` (a textured skin) or
@@ -47,6 +48,7 @@ __all__ = ["ArticulatedModel", "LinkModel", "JointModel", "ShapeModel", "Feature
 ASSET_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "ontology", "assets")
 DENSITY = 500.0  # [kg/m3] for links the model gives no mass (a wooden carcass)
 REFERENCE_MASS = 1e-3  # [kg] a link that only carries a frame
+LATCH_REARM = 0.5  # a latch re-arms once its joint is back below this fraction of its position (no chatter)
 
 
 class UnbuildableObjectError(ValueError):
@@ -502,6 +504,13 @@ class SimObject:
     def link_pose(self, link: str) -> Tuple[np.ndarray, np.ndarray]:
         return _link_pose(self.id, self.link_index(link), self._cid)
 
+    def hide(self) -> None:
+        """Make every link invisible to cameras (alpha 0: the renderer skips it); it still
+        collides.  A test of what a robot does when it cannot see the object."""
+        for li in self.links.values():
+            p.changeVisualShape(self.id, li, rgbaColor=[1.0, 1.0, 1.0, 0.0], physicsClientId=self._cid)
+        self._indicators = {}  # a status light must not show it again
+
     def link_state(self, link: str) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(pos, R, v_lin, w_ang)`` of the link frame in world [m, -, m/s, rad/s]."""
         return _link_state(self.id, self.link_index(link), self._cid)
@@ -531,11 +540,12 @@ class SimObject:
         last call (before every physics step; a kinematic dry run calls it itself)."""
         for name, (ji, position, signal) in self._latches.items():
             q = p.getJointState(self.id, ji, physicsClientId=self._cid)[0]
-            pressed = q >= position
-            if pressed and not self._pressed[name]:
+            if q >= position and not self._pressed[name]:
                 self.latch_state[signal] = 1.0 - self.latch_state[signal]
                 self._show(signal)
-            self._pressed[name] = pressed
+                self._pressed[name] = True
+            elif q < LATCH_REARM * position:  # released: the next press toggles again
+                self._pressed[name] = False
 
     def _show(self, signal: str) -> None:
         """Colour the latch's indicator link (a status light) by its state."""

@@ -35,7 +35,7 @@ from controller.language import BASE_DOFS  # the base variables per base kind
 from .model_reader import ModelReader
 from .urdf import FootBox, Urdf, UrdfError, mapping_of, parse_numbers, parse_pairs
 
-__all__ = ["PlatformModel", "GripperModel", "Region", "FrameOffset", "PlatformModelError",
+__all__ = ["PlatformModel", "GripperModel", "CameraModel", "Region", "FrameOffset", "PlatformModelError",
            "erd_robots_dir", "BASE_DOFS", "simulated_platforms"]
 
 Vec3 = Tuple[float, float, float]
@@ -86,6 +86,22 @@ class Region:
     @property
     def upper(self) -> Vec3:
         return tuple(c + s / 2 for c, s in zip(self.centre, self.size))
+
+
+@dataclass(frozen=True)
+class CameraModel:
+    """A camera on the robot: its optical frame (the generic frame ``frame``: z along the
+    optical axis, x right, y down) and a pinhole with square pixels, ``vfov`` [rad]."""
+
+    frame: str
+    width: int
+    height: int
+    vfov: float
+
+    @property
+    def hfov(self) -> float:
+        """The horizontal field of view [rad]."""
+        return 2.0 * math.atan(math.tan(self.vfov / 2) * self.width / self.height)
 
 
 @dataclass(frozen=True)
@@ -163,6 +179,7 @@ class PlatformModel:
     drive_force: float = 2000.0
     erd_robots: Optional[str] = None
     collision_free_links: Tuple[str, ...] = ()  # links that collide with nothing (safety volumes)
+    camera: Optional[CameraModel] = None  # the camera perception renders (rh:cameraFrame)
 
     @property
     def base_dofs(self) -> Tuple[str, ...]:
@@ -326,6 +343,7 @@ class _PlatformReader(ModelReader):
             reach = self.region(region)
             frames["reach"] = FrameOffset(base_link, reach.centre)
         feet = self.feet(urdf)
+        camera = self.camera(components, frames)
         velocity = {j: urdf.joint(j).velocity for j in controlled}
         for j, v in velocity.items():
             if not v > 0:
@@ -345,7 +363,7 @@ class _PlatformReader(ModelReader):
             gripper=gripper, joint_force_limits=_ro(forces), joint_velocity_limits=_ro(velocity),
             velocity_scale=self.number(iri, "velocityScale", 0.5), reach=reach,
             control_defaults=_ro(defaults), joint_drive=drive, feet=tuple(feet), drive_force=drive_force,
-            erd_robots=robots, collision_free_links=free)
+            erd_robots=robots, collision_free_links=free, camera=camera)
 
     def pairs(self, node, prop: str, urdf: Urdf) -> dict[str, float]:
         text = self.text(node, prop) or ""
@@ -356,6 +374,30 @@ class _PlatformReader(ModelReader):
         except (ValueError, UrdfError) as exc:
             self.fail(str(exc))
         return values
+
+    def camera(self, components, frames) -> Optional[CameraModel]:
+        """The camera with an rh:cameraFrame (at most one: the one perception renders)."""
+        cams = [c for c in components if self.is_a(c, "Camera") and self.g.value(c, self.RH.cameraFrame) is not None]
+        if not cams:
+            return None
+        if len(cams) > 1:
+            self.fail("more than one camera has rh:cameraFrame; perception renders one")
+        c = cams[0]
+        frame = self.g.value(c, self.RH.cameraFrame)
+        role = self.g.value(frame, self.RH.aliasOf)
+        lang = self.g.value(role, self.RH.languageName) if role is not None else None
+        alias = str(lang)[len("robot/"):] if lang is not None else None
+        if alias not in frames or (frame, None, None) not in self.g or \
+                frame not in set(self.g.objects(self.iri, self.RH.hasFrame)):
+            self.fail(f"rh:{self.local(c)}'s rh:cameraFrame is not one of the platform's rh:hasFrame")
+        w, h = self.number(c, "imageWidth"), self.number(c, "imageHeight")
+        vfov = self.number(c, "verticalFieldOfView")
+        if not (16 <= w <= 4096 and 16 <= h <= 4096 and float(w).is_integer() and float(h).is_integer()):
+            self.fail(f"rh:{self.local(c)}: rh:imageWidth and rh:imageHeight must be whole numbers of pixels "
+                      f"in 16-4096 (has {w:g} × {h:g})")
+        if not 0.05 < vfov < 3.0:
+            self.fail(f"rh:{self.local(c)}: rh:verticalFieldOfView {vfov:g} rad is not in (0.05, 3)")
+        return CameraModel(alias, int(w), int(h), float(vfov))
 
     def region(self, node) -> Region:
         return Region(self.vec(node, ("x", "y", "z")),

@@ -17,7 +17,10 @@ Placement (:func:`build_scene`) belongs to the scene, not to the robot or the ob
   (``rh:reachRegion``, x and y); the anchor's height is the object's own, and a robot that
   does not reach it is told so (:class:`PlacementError`);
 * ``far``: the anchor is 1.5-3 m from the robot at a seed-drawn bearing, the object facing
-  the robot; a mobile robot must go there first.
+  the robot; a mobile robot must go there first;
+* ``in_room``: the task's room (:mod:`sim.room`) with its furnishings along the walls, the
+  object on one of its supports, the robot near the centre with the object out of its
+  camera's view; the robot must search for it first.
 
 Same seed, same scene.
 """
@@ -37,9 +40,9 @@ from .platform import PlatformModel
 from .world import World
 
 __all__ = ["Scene", "ObjectKind", "ArticulatedKind", "register_kind", "kind_for", "build_scene",
-           "PlacementError", "PLACEMENTS", "MAX_YAW", "FAR_DISTANCE", "object_model", "base_signals"]
+           "PlacementError", "PLACEMENTS", "MAX_YAW", "FAR_DISTANCE", "object_model", "base_signals", "RoomSetting"]
 
-PLACEMENTS = ("near", "far")
+PLACEMENTS = ("near", "far", "in_room")
 MAX_YAW = math.radians(10.0)  #: rad, the object's yaw about facing the robot squarely
 FAR_DISTANCE = (1.5, 3.0)  #: m, robot base to the anchor for ``far``
 
@@ -192,15 +195,27 @@ def _support(world: World, model: ArticulatedModel, position: np.ndarray, yaw: f
                              physicsClientId=cid)
 
 
+@dataclass(frozen=True)
+class RoomSetting:
+    """What an ``in_room`` placement needs besides the object: the room's model, its
+    furnishings' models and kinds by KB name, and the robot camera's horizontal field of
+    view (the robot starts with the object outside it)."""
+
+    room: object  # sim.room.RoomModel
+    furnishings: Dict[str, Tuple[object, ObjectKind]]
+    camera_hfov: float
+
+
 def build_scene(world: World, platform: PlatformModel, models: Sequence, *, seed: int,
                 placement: str = "near", anchor_role: str = "HandlePoint", kinds: Sequence[ObjectKind] = (),
-                part: Optional[str] = None) -> Scene:
+                part: Optional[str] = None, room: Optional[RoomSetting] = None) -> Scene:
     """Build the robot and the task's objects in ``world`` (see the module docstring).
 
     ``models`` are the objects' simulation models, the task's own object first (only that
     one is placed for now: a task that binds further objects needs their kinds to place
     them); ``kinds`` the kind of each (default: articulated); ``part`` the part acted on
-    (its feature playing ``anchor_role`` is placed; default: the object's default part).
+    (its feature playing ``anchor_role`` is placed; default: the object's default part);
+    ``room`` the room of an ``in_room`` placement (:mod:`sim.room`).
     """
     if placement not in PLACEMENTS:
         raise PlacementError(f"unknown placement {placement!r} (known: {', '.join(PLACEMENTS)})")
@@ -215,6 +230,10 @@ def build_scene(world: World, platform: PlatformModel, models: Sequence, *, seed
     anchor_local = model.feature_position(anchor_role, part)
     if anchor_local is None:
         raise PlacementError(f"{model.name} has no feature playing {anchor_role}, which the scene places by")
+    if placement == "in_room":
+        if room is None:
+            raise PlacementError(f"the in_room placement needs a room (rh:takesPlaceIn); {model.name}'s task has none")
+        return _room_scene(world, platform, model, kind, room, anchor_local, seed=int(seed))
     dyaw = float(rng.uniform(-MAX_YAW, MAX_YAW))
     z = model.support_height + float(anchor_local[2])
     robot = BulletRobot(world, platform)
@@ -241,3 +260,30 @@ def build_scene(world: World, platform: PlatformModel, models: Sequence, *, seed
     supports = [s for s in [_support(world, model, position, yaw)] if s is not None]
     return Scene(world=world, robot=robot, objects={model.scene_name: body}, seed=int(seed),
                  placement=placement, anchor=anchor, object_yaw=yaw, supports=supports)
+
+
+def _room_scene(world: World, platform: PlatformModel, model, kind, setting: RoomSetting, anchor_local,
+                *, seed: int) -> Scene:
+    from .room import build_walls, furnish
+
+    furniture = {name: m for name, (m, _) in setting.furnishings.items()}
+    try:
+        layout = furnish(setting.room, furniture, model, seed=seed, camera_hfov=setting.camera_hfov)
+    except UnbuildableObjectError as exc:
+        raise PlacementError(str(exc)) from None
+    build_walls(world, setting.room)
+    objects: Dict[str, object] = {}
+    for name, (m, k) in sorted(setting.furnishings.items()):
+        slot = layout.slots[name]
+        objects[m.scene_name] = k.build(world, m, slot.position, slot.yaw)
+    if model.scene_name in objects:
+        raise PlacementError(f"{model.name} and a furnishing of {setting.room.name} share the scene name "
+                             f"{model.scene_name!r}")
+    objects[model.scene_name] = kind.build(world, model, layout.object_position, layout.object_yaw)
+    robot = BulletRobot(world, platform, base_position=(layout.robot_xy[0], layout.robot_xy[1], 0.0),
+                        base_yaw=layout.robot_yaw)
+    anchor = layout.object_position + _rz(layout.object_yaw) @ np.asarray(anchor_local, float)
+    scene = Scene(world=world, robot=robot, objects=objects, seed=seed, placement="in_room", anchor=anchor,
+                  object_yaw=layout.object_yaw)
+    scene.layout = layout
+    return scene

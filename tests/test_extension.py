@@ -291,8 +291,9 @@ def test_good_examples_are_accepted(accepted, cache_dir):
 
     kb = KnowledgeBase.load([*SHIPPED_FILES, *layer_files(accepted.layer)], cache_dir=cache_dir)
     assert kb.from_cache, "the stored files are the ones HermiT reasoned over"
-    assert kb.objects() == ["bedside_cabinet", "chest_of_drawers", "dough", "filing_drawer",
-                            "printer", "rolling_pin", "table"]
+    assert kb.objects() == ["bedside_cabinet", "chest_of_drawers", "dough", "filing_cabinet", "filing_drawer",
+                            "office_chair", "office_desk_1", "office_desk_2", "printer", "rolling_pin",
+                            "storage_box", "table"]
     assert accepted.kb.objects() == kb.objects()
     assert set(accepted.kb.paths) == {*SHIPPED_FILES, *layer_files(accepted.layer)}
     g = kb.graph

@@ -205,12 +205,13 @@ def test_action_sequences(reasoner):
     names = lambda task, obj=None: [a["name"] for a in reasoner.actions(task, obj=obj)["actions"]]  # noqa: E731
     assert names("open_drawer") == ["approach", "grasp", "open"]
     assert names("operate_printer") == [
-        "search", "navigate", "open_lower_tray_approach", "open_lower_tray_grasp", "open_lower_tray_open",
-        "open_upper_cover_reach_lip", "open_upper_cover_lift",
+        "search", "navigate_aim", "navigate_go_before", "navigate_turn", "navigate_navigate", "look",
+        "open_lower_tray_approach", "open_lower_tray_grasp", "open_lower_tray_open", "let_go",
+        "open_upper_cover_reach_lip", "open_upper_cover_lift", "push_power_button_come_out",
         "push_power_button_reach_button", "push_power_button_press", "push_power_button_release"]
     assert names("roll_dough") == ["reach", "roll", "go_back"]
     assert names("operate_printer") == [n.replace("/", "_") for n in reasoner.kb.actions("operate_printer", expand=True)]
-    tray = reasoner.actions("operate_printer")["actions"][4]  # open_lower_tray_open
+    tray = reasoner.actions("operate_printer")["actions"][8]  # open_lower_tray_open
     frames = {b["role"]: b["frame"] for b in tray["bound"]}
     assert frames["HandlePoint"] == "printer/tray_handle" and frames["OpeningAxis"] == "printer/tray_handle_rest"
 

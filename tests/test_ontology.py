@@ -177,14 +177,15 @@ def test_ordered_actions(kb):
     assert kb.tasks() == ["open_door", "open_drawer", "operate_printer", "roll_dough"]
     assert kb.actions("open_drawer") == ["approach", "grasp", "open"]
     assert kb.actions("open_door") == ["approach", "grasp", "swing"]
-    assert kb.actions("operate_printer") == ["search", "navigate", "open_lower_tray",
+    assert kb.actions("operate_printer") == ["search", "navigate", "look", "open_lower_tray", "let_go",
                                              "open_upper_cover", "push_power_button"]
     assert kb.actions("roll_dough") == ["reach", "roll", "go_back"]
-    assert kb.actions("operate_printer", expand=True)[2:5] == [
+    assert kb.actions("operate_printer", expand=True)[6:9] == [
         "open_lower_tray/approach", "open_lower_tray/grasp", "open_lower_tray/open"]
     assert (RH.roll_dough, RH.repeatUntil, RH.rd_circular) in kb.graph
     assert (RH.open_drawer_approach, RH.precedes, RH.open_drawer_open) in kb.graph
-    assert kb.objects() == ["chest_of_drawers", "dough", "printer", "rolling_pin", "table"]
+    assert kb.objects() == ["chest_of_drawers", "dough", "filing_cabinet", "office_chair", "office_desk_1",
+                            "office_desk_2", "printer", "rolling_pin", "storage_box", "table"]
 
 
 @requires_java
