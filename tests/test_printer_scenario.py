@@ -2,8 +2,9 @@
 
 The end-to-end runs are the issue's own: ``robohow run operate_printer --robot pr2 --seed 1``
 succeeds by the world's measure (tray open, cover open, printer on), and with the printer
-hidden from every camera the run fails with the request for help.  They and the seed sweep
-are marked ``sweep`` (``make test-sweep``): the camera's images make them minutes long.
+hidden from every camera the run fails with the request for help (12 s of its search, in
+``make test``).  The whole run and the seed sweep are marked ``sweep`` (``make test-sweep``):
+the camera's images make them minutes long.
 """
 from __future__ import annotations
 
@@ -244,12 +245,11 @@ def test_pr2_operates_the_printer(tmp_path, capsys):
     assert "truth.printer/estimate_error_m" in header and "scene.printer/detected" in header
 
 
-@pytest.mark.sweep  # make test-sweep: its images cost more than the default suite can afford yet
 def test_a_printer_nobody_can_see_ends_in_a_request_for_help(tmp_path, capsys):
     # 12 s of the 40 s search (the budget ends it in the search state as its timeout would:
     # the same way to the failure state and its request for help; the whole search is
     # `robohow run operate_printer --robot pr2 --hide-object`, about two minutes)
-    code, s, stdout = _run(tmp_path, capsys, "--robot", "pr2", "--seed", "2", "--hide-object", "--max-time", "12")
+    code, s, stdout = _run(tmp_path, capsys, "--robot", "pr2", "--seed", "1", "--hide-object", "--max-time", "12")
     assert code == 1 and stdout.startswith("FAILURE")
     last = s["transitions"][-1]
     assert (last["from"], last["to"], last["event"]) == ("S.1", "failure", "budget")
