@@ -78,10 +78,10 @@ def test_panda_cannot_navigate_to_the_printer(reasoner):
     f = reasoner.feasibility("operate_printer", robot="panda")
     assert not f.feasible
     verdict = {a.name: a for a in f.actions}
-    assert not verdict["search"].feasible and not verdict["navigate"].feasible
+    assert not verdict["search"].feasible and not verdict["navigate_aim"].feasible
     # the manipulation actions on the printer itself are within the panda's reach of skills
     assert verdict["open_lower_tray_grasp"].feasible and verdict["push_power_button_press"].feasible
-    nav = verdict["navigate"].missing
+    nav = verdict["navigate_aim"].missing
     needs = [[s["capability"] for s in _steps(c, "needs")] for c in nav]
     assert ["Navigation", "Locomotion"] in needs and ["Navigation"] in needs
     locomotion = next(c for c in nav if [s["capability"] for s in _steps(c, "needs")] == ["Navigation", "Locomotion"])
@@ -90,7 +90,7 @@ def test_panda_cannot_navigate_to_the_printer(reasoner):
     assert [r[-1]["component"] for r in branches["WheeledLocomotion"]] == ["MobileBase"]
     assert {r[-1]["component"] for r in branches["LeggedLocomotion"]} == {"Leg", "WalkingController"}
     text = "\n".join(f.explanations())
-    assert "navigate: needs Navigation -> panda has no NavigationController" in text
+    assert "navigate_aim: needs Navigation -> panda has no NavigationController" in text
     assert "panda has no MobileBase" in text
     assert "search: monitor found -> value object_detected -> needs Vision -> panda has no Camera" in text
 
@@ -282,7 +282,7 @@ def test_cli_feasible_exit_codes(capsys):
 
 def test_cli_actions_spec_and_kb_listings(capsys, tmp_path):
     assert main(["actions", "operate_printer", "--json"]) == 0
-    assert json.loads(capsys.readouterr().out)["actions"][1]["name"] == "navigate"
+    assert json.loads(capsys.readouterr().out)["actions"][1]["name"] == "navigate_aim"
     assert main(["spec", "open_drawer", "--robot", "pr2", "--out", str(tmp_path / "p.json")]) == 0
     pr2 = json.loads((tmp_path / "p.json").read_text())
     # the pr2's program is the panda's plus exactly its platform's safety constraints (its
@@ -322,7 +322,7 @@ def test_run_stops_before_simulating_when_infeasible(tmp_path, capsys):
     assert main(["run", "open_drawer", "--robot", "boxy", "--out", str(out)]) == 2
     assert "reasoning only" in capsys.readouterr().err
     assert main(["run", "open_drawer", "--object", "printer", "--out", str(out)]) == 2
-    assert "cannot simulate printer" in capsys.readouterr().err
+    assert "printer's HandlePoint is 0.66 m high (on a 0.60 m support), outside panda's reach" in capsys.readouterr().err
 
 
 def test_cold_cli_subprocess():
@@ -515,7 +515,7 @@ def test_spec_of_one_action(reasoner, capsys, tmp_path):
     # the panda cannot do the printer task, but it can open the tray once it stands there
     assert main(["spec", "operate_printer", "--robot", "panda", "--action", "open_lower_tray_grasp",
                  "--out", str(tmp_path / "tray.json")]) == 0
-    assert main(["spec", "operate_printer", "--robot", "panda", "--action", "navigate"]) == 1
+    assert main(["spec", "operate_printer", "--robot", "panda", "--action", "navigate_aim"]) == 1
     assert "panda has no NavigationController" in capsys.readouterr().err
     assert main(["spec", "open_drawer", "--robot", "panda", "--action", "fly"]) == 2
 

@@ -315,6 +315,12 @@ def _reference_program(kb, task: str, obj: str) -> dict:
 
     def add_monitor(m):
         name = str(g.value(m, RH.programName))
+        if (m, RDF.type, RH.CompositeMonitorSpec) in g:  # all / any of other monitors
+            kind = "all" if g.value(m, RH.allOf) is not None else "any"
+            parts = sorted(g.objects(m, RH.allOf if kind == "all" else RH.anyOf), key=order)
+            prog["monitors"][name] = {"type": kind, "event": str(g.value(m, RH.event)),
+                                      "monitors": [add_monitor(x) for x in parts]}
+            return name
         spec = {"event": str(g.value(m, RH.event)),
                 "comparison": str(g.value(g.value(m, RH.comparison), RH.languageName))}
         if (m, RDF.type, RH.ExpressionMonitorSpec) in g:
