@@ -398,11 +398,6 @@ class _Reader(ModelReader):
         value = self.g.value(node, self.RH[prop])
         return value is not None and str(value).strip().lower() in ("true", "1")
 
-    def asset(self, node, asset: str, what: str) -> str:
-        path = asset if os.path.isabs(asset) else os.path.join(ASSET_DIR, asset)
-        if not os.path.isfile(path):
-            self.fail(f"rh:{self.local(node)}: {what} {path} does not exist")
-        return path
 
     def joint(self, node, names: dict) -> JointModel:
         g, RH = self.g, self.RH

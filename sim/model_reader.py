@@ -31,6 +31,18 @@ class ModelReader:
     def fail(self, message: str):
         raise self.error(f"{self.name}: {message}")
 
+    def asset(self, node, asset: str, what: str) -> str:
+        """The file of a KB asset path (relative to ``ontology/assets``, or absolute); fails
+        naming ``node`` and ``what`` when it does not exist."""
+        import os
+
+        from ontology.assets import ASSET_DIR
+
+        path = asset if os.path.isabs(asset) else os.path.join(ASSET_DIR, asset)
+        if not os.path.isfile(path):
+            self.fail(f"rh:{self.local(node)}: {what} {path} does not exist")
+        return path
+
     def text(self, node, prop: str, *, required: bool = False) -> Optional[str]:
         v = self.g.value(node, self.RH[prop])
         if v is None and required:

@@ -32,7 +32,7 @@ import pybullet as p  # noqa: E402
 
 from .world import World
 
-__all__ = ["RoomModel", "Slot", "RoomLayout", "furnish", "build_walls", "WALL_THICKNESS"]
+__all__ = ["RoomModel", "Slot", "RoomLayout", "furnish", "build_walls", "object_hidden", "WALL_THICKNESS"]
 
 WALL_THICKNESS = 0.10  #: m
 CORNER_MARGIN = 0.35  #: m, no slot closer than this (plus half a furnishing) to a corner
@@ -74,14 +74,7 @@ class _RoomReader(ModelReader):
             self.fail(f"its rh:objectSupport {', '.join(stray)} is not among its rh:hasFurnishing")
         texture = self.text(iri, "wallTexture")
         if texture is not None:
-            import os
-
-            from .articulated import ASSET_DIR
-
-            path = texture if os.path.isabs(texture) else os.path.join(ASSET_DIR, texture)
-            if not os.path.isfile(path):
-                self.fail(f"rh:wallTexture {path} does not exist")
-            texture = path
+            texture = self.asset(iri, texture, "rh:wallTexture")
         radius = self.number(iri, "startRadius", 1.0)
         if not 0.0 <= radius < min(depth, width) / 2:
             self.fail(f"rh:startRadius {radius:g} m does not fit in the room")
@@ -236,5 +229,3 @@ def object_hidden(layout: RoomLayout, camera_hfov: float) -> bool:
     off = math.atan2(to_object[1], to_object[0]) - layout.robot_yaw
     return abs(math.atan2(math.sin(off), math.cos(off))) > camera_hfov / 2
 
-
-__all__ += ["object_hidden"]
