@@ -5,6 +5,8 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 SUDO   := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 PYTEST_ARGS ?=
+# the suite runs on both cores of the CI machine (pytest-xdist); PYTEST_WORKERS=0 runs it in one process
+PYTEST_WORKERS ?= 2
 
 .PHONY: demo test test-sweep setup system-deps bench clean
 
@@ -38,10 +40,10 @@ demo: setup
 	$(BIN)/robohow run drawer --robot panda --seed 1 --out runs/demo --overwrite
 
 test: setup
-	$(BIN)/python -m pytest -q $(PYTEST_ARGS)
+	$(BIN)/python -m pytest -q -n $(PYTEST_WORKERS) $(PYTEST_ARGS)
 
 test-sweep: setup
-	$(BIN)/python -m pytest -q -m sweep $(PYTEST_ARGS)
+	$(BIN)/python -m pytest -q -n $(PYTEST_WORKERS) -m sweep $(PYTEST_ARGS)
 
 bench: setup
 	$(BIN)/python benchmarks/controller_step.py --json

@@ -258,18 +258,21 @@ def _recognition_factory(scene_name: str, recogniser, camera):
     def make(scene, truth):
         from perception.camera import Pose
         from perception.source import RecognitionSource, camera_intrinsics
-        from sim.camera import render
+        from sim.camera import housing_links, render
 
         intrinsics = camera_intrinsics(camera)
         body = scene.objects[scene_name]
+        robot = scene.robot
+        housing = housing_links(scene.world.client, robot.id,
+                                robot.link_index[robot.description.frames[camera.frame].parent_link])
 
         def camera_pose():
-            return Pose.of(*scene.robot.frame_pose(camera.frame))
+            return Pose.of(*robot.frame_pose(camera.frame))
 
         return RecognitionSource(scene_name, recogniser, camera_pose,
                                  # no shadows: half the cost, and recognition does not need them
                                  lambda pose: render(scene.world.client, pose.position, pose.rotation, intrinsics,
-                                                     shadow=False),
+                                                     shadow=False, hidden=housing),
                                  lambda: Pose.of(*body.link_pose(body.model.root)))
     return make
 

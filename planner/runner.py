@@ -244,10 +244,7 @@ def run_loop(program: Program, platform, scene, sensing: Sensing, recorders: Seq
             if machine.finished:
                 break  # the last row is the terminal state's first instant
             if t >= next_report:
-                say(f"[{t:6.2f}s] {machine.state}: " + ", ".join(
-                    f"{m.expression}={controller.expression_value(m.expression).value:.4f}"
-                    for m in (program.monitors[n] for n in program.tasks[machine.task].monitors)
-                    if m.type == "expression"))
+                say(f"[{t:6.2f}s] {machine.state}: " + progress_values(program, machine.task, controller, external))
                 next_report += 2.0
             world.step(physics_per_control)
             t += dt
@@ -319,6 +316,26 @@ def simulate(program: Program, platform, models: Sequence, cfg: RunConfig, *, ki
         return result
     finally:
         world.close()
+
+
+def progress_values(program, task: str, controller, external: dict) -> str:
+    """What the active task's monitors read, composites by their members: ``name=value, ...``.
+
+    A monitor that reads nothing measurable yet says ``nan``; a task that waits on time only
+    says how long it has been in its state.
+    """
+    seen: dict[str, str] = {}
+    pending = list(program.tasks[task].monitors)
+    while pending:
+        m = program.monitors[pending.pop(0)]
+        if m.type in ("all", "any"):
+            pending.extend(m.monitors)
+        elif m.type == "expression":
+            seen.setdefault(m.expression, f"{controller.expression_value(m.expression).value:.4f}")
+        elif m.variable != "state_time":
+            seen.setdefault(m.variable, f"{float(external.get(m.variable, float('nan'))):.4g}")
+    seen.setdefault("state_time", f"{external.get('state_time', 0.0):.1f}s")
+    return ", ".join(f"{k}={v}" for k, v in seen.items())
 
 
 def run_program(program: Program, cfg: RunConfig, *, progress: Optional[Callable[[str], None]] = None,

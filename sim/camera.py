@@ -29,10 +29,24 @@ The hardware OpenGL renderer samples at pixel centres and would need other offse
 measured: only ER_TINY_RENDERER is used here, headless and deterministic).
 
 PyBullet takes both matrices as 16 floats in column-major order (``M.T.ravel()``).
+
+The camera's own housing.  TinyRenderer does not clip triangles at the near plane: a
+triangle with a vertex on the eye plane divides by w = 0, its bounding box becomes NaN and
+the rasteriser loops over 2^31 columns (the process hangs inside ``getCameraImage``;
+bullet3 issue #2297, "freezes when camera exactly on joint").  A robot's sensor mount is
+modelled in the camera's own plane: pr2's ``high_def_frame`` is a 4 cm box whose front
+face lies exactly on the eye plane of ``wide_stereo_optical_frame`` (z = 0 in the camera
+frame), and since it is bolted to the camera, rounding alone decides whether w is 0 in
+an image (it was, on seed 2 of the printer scenario).  :func:`housing_links` names the
+visuals bolted to the camera (fixed joints) near it, and :func:`render` leaves them out
+of that one image; a real camera does not see its own mount either.  The moving link
+the camera is bolted to (the head) stays visible: its mesh is not modelled on the
+camera's plane.
 """
 from __future__ import annotations
 
-from typing import Optional, Sequence
+from contextlib import contextmanager
+from typing import Iterator, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -43,10 +57,17 @@ with _quiet(stderr=True):
 
 from perception.camera import CameraGeometryError, CameraIntrinsics  # noqa: E402
 
-__all__ = ["render", "view_matrix", "projection_matrix", "TINY_RENDERER_PIXEL_OFFSET"]
+__all__ = ["render", "view_matrix", "projection_matrix", "housing_links", "TINY_RENDERER_PIXEL_OFFSET",
+           "HOUSING_RADIUS"]
 
 #: (du, dv) [px]: where TinyRenderer samples a pixel relative to OpenCV's pixel centre
 TINY_RENDERER_PIXEL_OFFSET = (0.0, 1.0)
+
+#: [m] a visual bolted to the camera whose origin is this close to it is its housing
+HOUSING_RADIUS = 0.25
+
+#: a link of a body: (body id, link index), -1 for the base
+BodyLink = Tuple[int, int]
 
 
 def view_matrix(position: Sequence[float], rotation) -> np.ndarray:
@@ -78,15 +99,78 @@ def projection_matrix(intrinsics: CameraIntrinsics, near: float, far: float, *,
     return P
 
 
+def housing_links(client_id: int, body: int, camera_link: int, *, radius: float = HOUSING_RADIUS) -> list[BodyLink]:
+    """The links of ``body`` that are the camera's housing (module docstring): rigidly
+    attached to ``camera_link`` through fixed joints, with a visual whose origin is within
+    ``radius`` of the camera link's origin.  The camera link itself is included."""
+    cid = int(client_id)
+    n = p.getNumJoints(body, physicsClientId=cid)
+    parent = {j: p.getJointInfo(body, j, physicsClientId=cid)[16] for j in range(n)}
+    fixed = {j for j in range(n) if p.getJointInfo(body, j, physicsClientId=cid)[2] == p.JOINT_FIXED}
+    root = camera_link
+    while root in fixed:  # up to the moving link the camera is bolted to
+        root = parent[root]
+    rigid, frontier = {root}, [root]
+    while frontier:
+        link = frontier.pop()
+        for child in (j for j in fixed if parent[j] == link):
+            rigid.add(child)
+            frontier.append(child)
+    cam = np.asarray(_link_world(cid, body, camera_link)[0])
+    near = set()
+    for shape in p.getVisualShapeData(body, physicsClientId=cid):
+        link = shape[1]
+        if link not in rigid or link == root and root != camera_link:
+            continue
+        pos, R = _link_world(cid, body, link)
+        origin = np.asarray(pos) + R @ np.asarray(shape[5], float)
+        if np.linalg.norm(origin - cam) <= radius:
+            near.add(link)
+    return sorted((body, link) for link in near | {camera_link})
+
+
+def _link_world(cid: int, body: int, link: int):
+    if link < 0:
+        pos, quat = p.getBasePositionAndOrientation(body, physicsClientId=cid)
+    else:
+        pos, quat = p.getLinkState(body, link, computeForwardKinematics=True, physicsClientId=cid)[4:6]
+    return pos, np.asarray(p.getMatrixFromQuaternion(quat), float).reshape(3, 3)
+
+
+@contextmanager
+def _invisible(client_id: int, links: Sequence[BodyLink]) -> Iterator[None]:
+    """The visuals of ``links`` at alpha 0 for the duration, their colours restored after."""
+    cid = int(client_id)
+    wanted = set(links)
+    saved = []  # (body, link, shape index within the link, rgba)
+    for body in sorted({b for b, _ in wanted}):
+        counts: dict[int, int] = {}
+        for shape in p.getVisualShapeData(body, physicsClientId=cid):
+            link = shape[1]
+            k = counts.get(link, 0)
+            counts[link] = k + 1
+            if (body, link) in wanted and shape[7][3] > 0.0:
+                saved.append((body, link, k, list(shape[7])))
+    try:
+        for body, link, k, rgba in saved:
+            p.changeVisualShape(body, link, shapeIndex=k, rgbaColor=rgba[:3] + [0.0], physicsClientId=cid)
+        yield
+    finally:
+        for body, link, k, rgba in saved:
+            p.changeVisualShape(body, link, shapeIndex=k, rgbaColor=rgba, physicsClientId=cid)
+
+
 def render(client_id: int, position: Sequence[float], rotation, intrinsics: CameraIntrinsics,
            near: float = 0.05, far: float = 20.0, *,
-           light_direction: Optional[Sequence[float]] = None, shadow: bool = True) -> np.ndarray:
+           light_direction: Optional[Sequence[float]] = None, shadow: bool = True,
+           hidden: Sequence[BodyLink] = ()) -> np.ndarray:
     """The RGB image, (H, W, 3) uint8, of a camera at world pose (``position``,
     ``rotation``; OpenCV convention) with ``intrinsics``, rendered by ER_TINY_RENDERER.
 
     ``light_direction`` is PyBullet's (the direction *towards* the light, world frame;
     default: PyBullet's own).  Costs about 150 ms at 640 x 480 and 40 ms at 320 x 240 in
-    a furnished room (2-core machine); the time grows with the pixels covered.
+    a furnished room (2-core machine); the time grows with the pixels covered.  The
+    ``hidden`` links (the camera's housing: :func:`housing_links`) are not drawn.
     """
     W, H = int(intrinsics.width), int(intrinsics.height)
     V = view_matrix(position, rotation)
@@ -94,8 +178,9 @@ def render(client_id: int, position: Sequence[float], rotation, intrinsics: Came
     kwargs = {}
     if light_direction is not None:
         kwargs["lightDirection"] = [float(v) for v in light_direction]
-    _, _, rgba, _, _ = p.getCameraImage(
-        W, H, V.T.ravel().tolist(), P.T.ravel().tolist(), renderer=p.ER_TINY_RENDERER,
-        shadow=int(bool(shadow)), physicsClientId=int(client_id), **kwargs)
+    with _invisible(client_id, hidden):
+        _, _, rgba, _, _ = p.getCameraImage(
+            W, H, V.T.ravel().tolist(), P.T.ravel().tolist(), renderer=p.ER_TINY_RENDERER,
+            shadow=int(bool(shadow)), physicsClientId=int(client_id), **kwargs)
     img = np.asarray(rgba, dtype=np.uint8).reshape(H, W, 4)
     return np.ascontiguousarray(img[:, :, :3])

@@ -13,6 +13,7 @@ import pytest
 import rdflib
 from rdflib import OWL, RDF, RDFS, BNode, Literal, URIRef
 
+import ontology.kb as kb_module
 from ontology import (
     RH,
     SHIPPED_FILES,
@@ -478,11 +479,15 @@ def _ground(g: rdflib.Graph) -> set:
 
 
 @requires_java
-def test_cache_is_used_and_identical(kb, cache_dir):
+def test_cache_is_used_and_identical(kb, cache_dir, monkeypatch):
     assert not kb.from_cache and kb.cache_file is not None and kb.cache_file.parent == cache_dir
+
+    def no_reasoning(asserted):
+        raise AssertionError("HermiT ran although the cache holds this knowledge base")
+
+    monkeypatch.setattr(kb_module, "_hermit", no_reasoning)  # how fast it loads: benchmarks/
     again = KnowledgeBase.load(cache_dir=cache_dir)
     assert again.from_cache
-    assert again.load_seconds < 1.0 and again.load_seconds < kb.load_seconds / 4
     assert len(again.graph) == len(kb.graph)
     assert _ground(again.graph) == _ground(kb.graph)
 

@@ -444,3 +444,27 @@ def test_frames_agree_with_the_controller_kinematics(world, models, name):
             fs = kin.frame_state(f"robot/{alias}")
             np.testing.assert_allclose(fs.position, P, atol=1e-5, err_msg=alias)
             np.testing.assert_allclose(fs.rotation, R, atol=1e-5, err_msg=alias)
+
+
+def test_a_head_camera_leaves_out_its_own_mount_and_restores_it(world, models):
+    """pr2's high_def_frame box has its front face on the wide-stereo camera's eye plane
+    (TinyRenderer hung on it): it is part of the housing, the head itself is not, and the
+    mount's colours come back after the image."""
+    import pybullet as p
+
+    from perception.camera import CameraIntrinsics, Pose
+    from sim.camera import housing_links, render
+
+    r = BulletRobot(world, models["pr2"])
+    frame = models["pr2"].camera.frame
+    camera_link = r.link_index[r.description.frames[frame].parent_link]
+    housing = housing_links(world.client, r.id, camera_link)
+    names = {p.getJointInfo(r.id, li, physicsClientId=world.client)[12].decode() for _, li in housing}
+    assert {"high_def_frame", "double_stereo_link", "wide_stereo_optical_frame"} <= names
+    assert not names & {"head_tilt_link", "head_pan_link", "base_link"}
+    before = p.getVisualShapeData(r.id, physicsClientId=world.client)
+    cam = Pose.of(*r.frame_pose(frame))
+    image = render(world.client, cam.position, cam.rotation, CameraIntrinsics.from_vertical_fov(160, 120, 1.0),
+                   shadow=False, hidden=housing)
+    assert image.shape == (120, 160, 3)
+    assert p.getVisualShapeData(r.id, physicsClientId=world.client) == before
