@@ -53,7 +53,8 @@ components:
   - {name: gripper_current, class: GripForceSensor, mounted_at: gripper_motor,
      measurement_principle: "grip force estimated from the gripper motor's current"}
   - {name: base_laser, class: LaserScanner, mounted_at: base}
-  - {name: head_camera, class: RGBDCamera, mounted_at: head}
+  - {name: head_camera, class: RGBDCamera, mounted_at: head, image_width: 640, image_height: 480,
+     vertical_field_of_view: 0.7853981633974483, camera_frame: tiago_pro_head_camera_frame}
   - ros_navigation                    # the knowledge base's navigation stack, shared with pr2 and tiago
 
 frames:
@@ -63,8 +64,14 @@ frames:
   hand: {parent_link_name: gripper_right_base_link}
   finger_left: {parent_link_name: gripper_right_fingertip_left_link, x: -0.0125, y: 0.035}
   finger_right: {parent_link_name: gripper_right_fingertip_right_link, x: -0.0125, y: 0.035}
+  # the optical frame (z along the optical axis, x right, y down) of the front camera, whose
+  # link has x forward and z up
+  head_camera: {parent_link_name: head_front_camera_link, roll: -1.5707963267948966, yaw: -1.5707963267948966}
 
 reach_region: {x: 0.78, y: -0.15, z: 0.818, depth: 0.12, width: 0.16, height: 0.06}
+# the base's outline on the floor (its corners keep clear of walls and furniture): the
+# collision box of base_link, 0.724 x 0.506 m
+base_footprint: {x: 0.0, y: 0.0, z: 0.15, depth: 0.73, width: 0.51, height: 0.30}
 
 home_posture:
   torso_lift_joint: 0.35

@@ -411,6 +411,22 @@ class Reasoner:
         return Feasibility.from_json({**data, "task": program.name, "object": ""})
 
 
+def _same_entry(section: str, a, b) -> bool:
+    """Whether two entries of a program section say the same in the task language: a
+    program read from a file and dumped again writes vectors as {x, y, z}, the emitter as
+    lists."""
+    from pydantic import TypeAdapter, ValidationError
+
+    from controller.language import Program
+
+    adapter = TypeAdapter(Program.model_fields[section].annotation)
+    try:
+        return adapter.dump_python(adapter.validate_python({"_": a}), mode="json") == \
+            adapter.dump_python(adapter.validate_python({"_": b}), mode="json")
+    except ValidationError:
+        return False
+
+
 def merge_platform(program: dict, fragment: dict) -> dict:
     """See :meth:`Reasoner.with_platform` (merging twice gives the same program)."""
     out = json.loads(json.dumps(program))  # a deep copy
@@ -418,7 +434,7 @@ def merge_platform(program: dict, fragment: dict) -> dict:
     for key in ("primitives", "expressions", "constraints", "monitors"):
         section = out.setdefault(key, {})
         for name, value in fragment.get(key, {}).items():
-            if name in section and section[name] != value:
+            if name in section and section[name] != value and not _same_entry(key, section[name], value):
                 clashes.append(f"{key}.{name}")
             section[name] = value
     if clashes:

@@ -708,10 +708,15 @@ dedup_pairs([K-V|Ps], Seen, Out) :-
     ),
     dedup_pairs(Ps, [K-V|Seen], Rest).
 
+%!  template_part(+Template, -Part) is multi.
+%   The template itself and the templates it includes (rh:includesTemplate, one level).
+template_part(Tpl, Tpl).
+template_part(Tpl, Part) :- triple(Tpl, rh:includesTemplate, Part).
+
 step_entries(Scene, NSteps, Repeat-First, step(I, TaskName, A),
              acc(E0, C0, M0, T0, S0), acc(E, C, M, [TaskName=TaskJ|T0], [StateName=StateJ|S0])) :-
     triple(A, rh:hasTemplate, Tpl),
-    findall(X, triple(Tpl, rh:hasConstraint, X), Cs0), sorted_by_order(Cs0, Cs),
+    findall(X, ( template_part(Tpl, T), triple(T, rh:hasConstraint, X) ), Cs0), sorted_by_order(Cs0, Cs),
     findall(X, triple(Tpl, rh:hasMonitor, X), Ms0), sorted_by_order(Ms0, Ms1),
     ( Repeat \== none, I =:= First -> append(Ms1, [Repeat], Ms) ; Ms = Ms1 ),
     maplist(constraint_entry, Cs, CEs, CExprs),

@@ -23,7 +23,7 @@ __all__ = ["check_platform_graph"]
 _ROBOT_NAME = re.compile(r"[a-z][a-z0-9_]*\Z")
 _REGION_SIZES = (RH.depth, RH.width, RH.height)
 ORPHAN_KINDS = (("component", RH.Component, "rh:hasComponent"), ("frame", RH.RobotFrame, "rh:hasFrame"),
-                ("region", RH.Region, "rh:reachRegion or rh:footprint"))
+                ("region", RH.Region, "rh:reachRegion, rh:baseFootprint or rh:footprint"))
 
 
 def check_platform_graph(new: Graph, base: KnowledgeBase) -> list[str]:
@@ -41,7 +41,7 @@ def check_platform_graph(new: Graph, base: KnowledgeBase) -> list[str]:
     * every ``rh:hasFrame`` described in the file: a ``rh:RobotFrame``, ``rh:aliasOf`` a
       known generic frame (``rh:robot_tool``, ...), with a ``rh:parentLinkName``; no two
       frames of a robot alias the same generic frame;
-    * ``rh:reachRegion`` and ``rh:footprint``: a ``rh:Region`` described in the file, its
+    * ``rh:reachRegion``, ``rh:baseFootprint`` and ``rh:footprint``: a ``rh:Region`` described in the file, its
       centre (x y z) and positive sizes (depth width height);
     * ``rh:hasSafetyTemplate``: known ``rh:ConstraintTemplate`` individuals;
     * a simulation model has both ``rh:urdfPath`` and ``rh:baseLinkName``; the path is
@@ -72,7 +72,7 @@ class PlatformChecker(GraphChecker):
         """The components, frames and regions the new graph describes for ``robot``."""
         out = {c for c in self.g.objects(robot, RH.hasComponent) if (c, RDF.type, None) in self.g}
         frames = set(self.g.objects(robot, RH.hasFrame))
-        regions = set(self.g.objects(robot, RH.reachRegion)) | {
+        regions = set(self.g.objects(robot, RH.reachRegion)) | set(self.g.objects(robot, RH.baseFootprint)) | {
             r for f in frames for r in self.g.objects(f, RH.footprint)}
         return out | frames | regions
 
@@ -100,6 +100,9 @@ class PlatformChecker(GraphChecker):
         region = self.one(robot, RH.reachRegion, required=False)
         if region is not None:
             self.check_region(region, f"the reach region of {name}")
+        footprint = self.one(robot, RH.baseFootprint, required=False)
+        if footprint is not None:
+            self.check_region(footprint, f"the base footprint of {name}")
         self.check_model(robot)
         return self.parts(robot)
 

@@ -48,7 +48,7 @@ __all__ = ["platform_turtle", "PlatformFormError", "is_platform_form"]
 
 _NAME = re.compile(r"[a-z][a-z0-9_]*\Z")
 _CLASS = re.compile(r"[A-Z][A-Za-z0-9]*\Z")
-_STRUCTURED = ("robot", "components", "frames", "reach_region", "label")
+_STRUCTURED = ("robot", "components", "frames", "reach_region", "base_footprint", "label")
 
 
 class PlatformFormError(ValueError):
@@ -132,6 +132,10 @@ class _Writer:
             region = RH[f"{name}_reach"]
             self.region(region, data["reach_region"], "reach_region")
             self.g.add((robot, RH.reachRegion, region))
+        if "base_footprint" in data:
+            region = RH[f"{name}_base_footprint"]
+            self.region(region, data["base_footprint"], "base_footprint")
+            self.g.add((robot, RH.baseFootprint, region))
         self.properties(robot, {k: v for k, v in data.items() if k not in _STRUCTURED}, "")
         if self.errors:
             raise PlatformFormError(self.errors)

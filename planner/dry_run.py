@@ -53,7 +53,8 @@ import numpy as np
 
 from controller import language as lang
 from planner.grasp_standin import GraspStandIn
-from planner.runner import (RunConfig, RunError, budget_of, check_program, kinematics_of, make_controller)
+from planner.runner import (RunConfig, RunError, budget_of, check_program, kinematics_of, make_controller,
+                            map_sources)
 from planner.sensing import SceneTruth, Sensing
 from planner.state_machine import StateMachine
 
@@ -249,7 +250,8 @@ def dry_run(program: lang.Program, platform, models: Sequence, *, seed: int = 0,
         except (PlacementError, UnbuildableObjectError, LoadError) as exc:
             raise RunError(str(exc)) from None
         budget = budget_of(program, RunConfig(max_sim_time=max_sim_time))
-        return _Loop(program, platform, scene, solver, 1.0 / control_rate, budget).run(wall0)
+        return _Loop(program, platform, scene, solver, 1.0 / control_rate, budget,
+                     task_objects=[m.scene_name for m in models]).run(wall0)
     finally:
         world.close()
 
@@ -278,7 +280,8 @@ class _Loop:
     kinematic model, the stand-in, the state machine; :meth:`run` is the loop of the module
     docstring."""
 
-    def __init__(self, program, platform, scene, solver: str, dt: float, budget: float):
+    def __init__(self, program, platform, scene, solver: str, dt: float, budget: float, *,
+                 task_objects: Sequence[str] = ()):
         self.program, self.platform, self.scene, self.dt, self.budget = program, platform, scene, dt, budget
         self.kin = kinematics_of(platform, scene.robot)
         self.grasp = GraspStandIn(platform, self.kin, scene.objects)
@@ -287,7 +290,9 @@ class _Loop:
             body = scene.objects[obj]
             return body.link_pose(body.model.root)
 
-        self.sensing = Sensing([_KinematicTruth(scene, self.kin, self.grasp)], scene.link_state, root_pose)
+        sources = [_KinematicTruth(scene, self.kin, self.grasp)] + map_sources(
+            program, scene, task_objects, lambda alias: self.kin.frame_state(f"robot/{alias}").position)
+        self.sensing = Sensing(sources, scene.link_state, root_pose)
         zero = np.zeros(6)
         self.controller = make_controller(program, platform, self.kin, self.sensing.frame, solver=solver,
                                           wrench=lambda: zero)

@@ -33,7 +33,7 @@ from controller.forces import LowPass
 from controller.kinematics import FrameAlias, KinematicsError, RobotKinematics
 from controller.language import Program, ProgramError
 from planner.console import Terminated
-from planner.sensing import Sensing, SceneTruth
+from planner.sensing import OBSTACLE_FRAME_PREFIX, NearestObstacles, Sensing, SceneTruth
 from planner.state_machine import StateMachine
 
 __all__ = ["RunError", "RunConfig", "RunResult", "Recorder", "LoopState", "run_loop", "simulate",
@@ -299,7 +299,8 @@ def simulate(program: Program, platform, models: Sequence, cfg: RunConfig, *, ki
         if cfg.hide_object:
             scene.objects[models[0].scene_name].hide()
         truth = SceneTruth(scene)
-        all_sources = [truth] + [make(scene, truth) for make in sources]
+        all_sources = [truth] + [make(scene, truth) for make in sources] + map_sources(
+            program, scene, [m.scene_name for m in models], lambda alias: scene.robot.frame_pose(alias)[0])
 
         def root_pose(obj: str):
             body = scene.objects[obj]
@@ -316,6 +317,31 @@ def simulate(program: Program, platform, models: Sequence, cfg: RunConfig, *, ki
         return result
     finally:
         world.close()
+
+
+def map_sources(program: Program, scene, task_objects: Sequence[str],
+                frame_position: Callable[[str], np.ndarray]) -> list:
+    """The sources of what the robot knows of the scene's layout, when the program uses it:
+    :class:`NearestObstacles` for ``obstacles/nearest_<k>`` frames, with as many faces as
+    the program names (the objects the task acts on are not obstacles), around the base's
+    corners (``frame_position(alias)``: robot/base_corner_1 to _4, else robot/base)."""
+    wanted = {prim.object_frame for prim in program.primitives.values()
+              if prim.object_frame.startswith(OBSTACLE_FRAME_PREFIX)}
+    if not wanted:
+        return []
+    ranks = []
+    for frame in wanted:
+        rank = frame[len(OBSTACLE_FRAME_PREFIX):]
+        if not rank.isdigit() or int(rank) < 1:
+            raise RunError(f"the program names the frame {frame!r}; obstacle frames are "
+                           f"{OBSTACLE_FRAME_PREFIX}1, {OBSTACLE_FRAME_PREFIX}2, ... (the nearest first)")
+        ranks.append(int(rank))
+    if max(ranks) > 32:
+        raise RunError(f"the program names {OBSTACLE_FRAME_PREFIX}{max(ranks)}; at most 32 obstacle faces are tracked")
+    frames = scene.robot.description.frames
+    corners = [f"base_corner_{i}" for i in range(1, 5) if f"base_corner_{i}" in frames] or ["base"]
+    return [NearestObstacles(scene.obstacle_faces(exclude=task_objects),
+                             lambda: np.array([frame_position(c) for c in corners]), count=max(ranks))]
 
 
 def progress_values(program, task: str, controller, external: dict) -> str:

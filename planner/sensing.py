@@ -7,7 +7,10 @@ an object's root link).  The run loop knows sources only through :class:`Source`
 * the simulation's ground truth is one source (:class:`SceneTruth`): every object's joints,
   the robot's signals, and the true poses;
 * a perception source (camera images to an object's pose or a shape's measurements) is
-  another; it plugs in with no change to the run loop.
+  another; it plugs in with no change to the run loop;
+* a source may also publish named frames that are no object's link (:meth:`Source.frames`):
+  :class:`NearestObstacles` gives ``obstacles/nearest_1`` ... from the scene's map of walls
+  and furniture, the planes a mobile base keeps clear of.
 
 :class:`Sensing` merges them, later sources over earlier ones.  A program's frame
 ``<object>/<link>`` is then the link as the robot believes it: the true pose of the link
@@ -26,7 +29,10 @@ import numpy as np
 Pose = Tuple[np.ndarray, np.ndarray]  # world position (3,), rotation (3, 3)
 LinkState = Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # position, rotation, v, ω
 
-__all__ = ["Source", "SceneTruth", "Sensing", "OffsetSource"]
+__all__ = ["Source", "SceneTruth", "Sensing", "OffsetSource", "NearestObstacles", "OBSTACLE_FRAME_PREFIX"]
+
+#: the frames :class:`NearestObstacles` publishes: obstacles/nearest_1, obstacles/nearest_2, ...
+OBSTACLE_FRAME_PREFIX = "obstacles/nearest_"
 
 
 class Source(Protocol):
@@ -43,6 +49,9 @@ class Source(Protocol):
     def object_poses(self) -> Mapping[str, Optional[Pose]]:
         """Its current estimates of objects' root poses, by object (scene) name; ``None``
         for an object it tracks but has not found yet (the robot does not know where it is)."""
+
+    # optional: def frames(self) -> Mapping[str, Pose]: named frames that are no object's
+    # link (static: zero velocity), e.g. obstacles/nearest_1
 
 
 class SceneTruth:
@@ -84,7 +93,63 @@ class OffsetSource:
         return {self.obj: (P + self.offset, R)}
 
 
+class NearestObstacles:
+    """The ``count`` nearest obstacle faces the base is in front of, as frames
+    ``obstacles/nearest_1`` (nearest) to ``obstacles/nearest_<count>``: origin on the face's
+    plane at floor height, x its outward normal, z up.  A program keeps the base's corners
+    in front of their planes (``tpl_keep_clear``).
+
+    The faces are the scene's map (:meth:`sim.scene.Scene.obstacle_faces`: walls and
+    furniture, known a priori like an office's floor plan; the object the task acts on is
+    not on it).  ``outline()`` gives the base's corners on the floor now.  A face is a
+    candidate only if every corner is in front of its plane (or less than ``TOLERANCE``
+    behind it, where a constraint pushes it back): a desk's front plane, extended, passes
+    through the base of a robot standing beside the desk, and is no obstacle to it.
+    Candidates are ranked by the distance of the corners' centre to the face (the segment).
+    Fewer candidates than ``count`` leave the rest as a plane 1000 m away (x = -1000, facing
+    +x), which no constraint notices.  The ranking is redone at every update: a frame jumps
+    from one face to the next as the base drives, and each constraint holds at every instant.
+    """
+
+    name = "obstacles"
+    FAR = (np.array([-1000.0, 0.0, 0.0]), np.eye(3))
+    TOLERANCE = 0.03  # [m]
+
+    def __init__(self, faces: Sequence, outline: Callable[[], np.ndarray], count: int = 3):
+        if count < 1:
+            raise ValueError(f"count must be at least 1, got {count}")
+        self.faces, self._outline, self.count = list(faces), outline, int(count)
+        self._frames: dict = {}
+
+    def update(self, t: float) -> None:
+        corners = np.atleast_2d(np.asarray(self._outline(), float))[:, :2]
+        centre = corners.mean(axis=0)
+        ranked = sorted((f for f in self.faces
+                         if min(f.signed_distance(c) for c in corners) > -self.TOLERANCE),
+                        key=lambda f: f.distance(centre))
+        frames = {}
+        for i in range(self.count):
+            if i < len(ranked):
+                f = ranked[i]
+                n = np.array([f.normal[0], f.normal[1], 0.0])
+                R = np.column_stack((n, np.cross([0.0, 0.0, 1.0], n), [0.0, 0.0, 1.0]))
+                frames[f"{OBSTACLE_FRAME_PREFIX}{i + 1}"] = (np.array([f.centre[0], f.centre[1], 0.0]), R)
+            else:
+                frames[f"{OBSTACLE_FRAME_PREFIX}{i + 1}"] = self.FAR
+        self._frames = frames
+
+    def values(self) -> Mapping[str, float]:
+        return {}
+
+    def object_poses(self) -> Mapping[str, Pose]:
+        return {}
+
+    def frames(self) -> Mapping[str, Pose]:
+        return self._frames
+
+
 _NAN3 = np.full(3, np.nan)
+_ZERO3 = np.zeros(3)
 _UNKNOWN: LinkState = (_NAN3, np.full((3, 3), np.nan), _NAN3, _NAN3)
 
 
@@ -102,15 +167,19 @@ class Sensing:
         self._root_pose = root_pose
         self._values: dict = {}
         self._estimates: dict = {}
+        self._frames: dict = {}
 
     def update(self, t: float) -> None:
         values: dict = {}
         estimates: dict = {}
+        frames: dict = {}
         for source in self.sources:
             source.update(t)
             values.update(source.values())
             estimates.update(source.object_poses())
-        self._values, self._estimates = values, estimates
+            if hasattr(source, "frames"):
+                frames.update(source.frames())
+        self._values, self._estimates, self._frames = values, estimates, frames
 
     @property
     def values(self) -> Mapping[str, float]:
@@ -126,7 +195,11 @@ class Sensing:
         return out
 
     def frame(self, name: str) -> LinkState:
-        """``<object>/<link>`` as the robot believes it (module docstring)."""
+        """``<object>/<link>`` as the robot believes it, or a frame a source publishes
+        (module docstring)."""
+        published = self._frames.get(name)
+        if published is not None:
+            return published[0], published[1], _ZERO3, _ZERO3
         P, R, v, w = self._link_state(name)
         obj = name.partition("/")[0]
         if obj not in self._estimates:

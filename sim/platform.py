@@ -342,6 +342,14 @@ class _PlatformReader(ModelReader):
         if region is not None:
             reach = self.region(region)
             frames["reach"] = FrameOffset(base_link, reach.centre)
+        footprint = g.value(iri, RH.baseFootprint)
+        if footprint is not None:  # its corners keep clear of obstacles: front left, front right, back right, back left
+            box = self.region(footprint)
+            if not (box.size[0] > 0 and box.size[1] > 0):
+                self.fail(f"rh:baseFootprint rh:{self.local(footprint)}: depth and width must be positive")
+            for i, (sx, sy) in enumerate(((1, 1), (1, -1), (-1, -1), (-1, 1)), 1):
+                frames[f"base_corner_{i}"] = FrameOffset(
+                    base_link, (box.centre[0] + sx * box.size[0] / 2, box.centre[1] + sy * box.size[1] / 2, 0.0))
         feet = self.feet(urdf)
         camera = self.camera(components, frames)
         velocity = {j: urdf.joint(j).velocity for j in controlled}

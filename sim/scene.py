@@ -39,7 +39,7 @@ from .bullet_robot import BulletRobot
 from .platform import PlatformModel
 from .world import World
 
-__all__ = ["Scene", "ObjectKind", "ArticulatedKind", "register_kind", "kind_for", "build_scene",
+__all__ = ["Scene", "ObstacleFace", "ObjectKind", "ArticulatedKind", "register_kind", "kind_for", "build_scene",
            "PlacementError", "PLACEMENTS", "MAX_YAW", "FAR_DISTANCE", "object_model", "base_signals", "RoomSetting"]
 
 PLACEMENTS = ("near", "far", "in_room")
@@ -124,6 +124,30 @@ def _rz(yaw: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+@dataclass(frozen=True)
+class ObstacleFace:
+    """A vertical face the base must keep clear of: ``centre`` (x, y) on the floor, the
+    outward horizontal ``normal`` (x, y), and ``half_length`` along the face (inf for a wall,
+    which spans the room)."""
+
+    centre: np.ndarray
+    normal: np.ndarray
+    half_length: float
+    owner: str
+
+    def distance(self, xy: np.ndarray) -> float:
+        """Floor distance [m] from ``xy`` to the face (the segment, not its plane)."""
+        d = np.asarray(xy, float)[:2] - self.centre
+        along = np.array([-self.normal[1], self.normal[0]])
+        a = float(d @ along)
+        excess = max(abs(a) - self.half_length, 0.0)
+        return math.hypot(float(d @ self.normal), excess)
+
+    def signed_distance(self, xy: np.ndarray) -> float:
+        """Distance [m] of ``xy`` from the face's plane, positive on its outer side."""
+        return float((np.asarray(xy, float)[:2] - self.centre) @ self.normal)
+
+
 @dataclass
 class Scene:
     """A built scene: the world, the robot, the objects by scene name and what the scene
@@ -146,6 +170,31 @@ class Scene:
         except KeyError:
             raise KeyError(f"unknown object {obj!r}; objects: {sorted(self.objects)}") from None
         return body.link_state(link)
+
+    def obstacle_faces(self, exclude: Sequence[str] = ()) -> list[ObstacleFace]:
+        """The walls' inner faces (a room's) and the four sides of every object's root
+        footprint (furniture), the objects in ``exclude`` (the one the task acts on) left out:
+        the map a mobile base keeps clear of."""
+        faces = [ObstacleFace(np.asarray(point, float)[:2], np.asarray(normal, float)[:2], math.inf, "wall")
+                 for point, normal in getattr(getattr(self, "layout", None), "walls", None) or []]
+        for name, body in sorted(self.objects.items()):
+            if name in exclude:
+                continue
+            lo, hi = body.model.footprint()
+            if not np.all(hi[:2] > lo[:2]):
+                continue
+            P, R = body.link_pose(body.model.root)
+            c = 0.5 * (lo[:2] + hi[:2])
+            half = 0.5 * (hi[:2] - lo[:2])
+            R2 = np.asarray(R, float)[:2, :2]
+            for axis, other in ((0, 1), (1, 0)):
+                for sign in (1.0, -1.0):
+                    n_local = np.zeros(2)
+                    n_local[axis] = sign
+                    centre_local = c + n_local * half[axis]
+                    faces.append(ObstacleFace(np.asarray(P, float)[:2] + R2 @ centre_local, R2 @ n_local,
+                                              float(half[other]), name))
+        return faces
 
     def object_values(self) -> Dict[str, float]:
         """What the objects publish: ``<object>/<joint>`` for every joint, latches."""

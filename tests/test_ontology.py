@@ -346,7 +346,8 @@ def _reference_program(kb, task: str, obj: str) -> dict:
     for i, (task_name, action) in enumerate(steps):
         tpl = g.value(action, RH.hasTemplate)
         levels = {"safety": [], "primary": [], "auxiliary": []}
-        for c in sorted(g.objects(tpl, RH.hasConstraint), key=order):
+        parts = [tpl, *g.objects(tpl, RH.includesTemplate)]
+        for c in sorted({c for part in parts for c in g.objects(part, RH.hasConstraint)}, key=order):
             name = str(g.value(c, RH.programName))
             spec = {"expression": add_expression(g.value(c, RH.onExpression)),
                     "behaviour": str(g.value(g.value(c, RH.behaviour), RH.languageName))}
