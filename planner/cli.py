@@ -40,7 +40,7 @@ def cmd_schema(args) -> int:
 def cmd_run(args) -> int:
     from planner import outputs
     from planner.kb_cli import open_reasoner
-    from planner.plan import dry_run_of, resolve_run
+    from planner.plan import NO_DRY_RUN_IN_A_ROOM, dry_run_of, resolve_run
     from planner.runner import RunConfig, RunError, simulate
 
     reasoner = open_reasoner(args)
@@ -57,7 +57,7 @@ def cmd_run(args) -> int:
         return EXIT_BAD_INPUT
     dry = None
     if args.placement == "in_room":
-        _err("no dry run in a room: the robot must find the object before its geometry can be checked")
+        _err(NO_DRY_RUN_IN_A_ROOM)
     elif not args.no_feasibility_check:  # the geometry before the physics (planner.dry_run)
         try:
             dry = dry_run_of(plan, seed=args.seed, placement=args.placement, solver=args.solver)

@@ -16,7 +16,7 @@ from planner.console import EXIT_BAD_INPUT, EXIT_FAILED, CommandError
 from planner.console import err as _note
 from planner.console import report_program_errors
 
-__all__ = ["RunPlan", "WorldGoal", "GoalCondition", "GeometricAnswer", "resolve_run", "kb_plan", "dry_run_of", "geometric_answer",
+__all__ = ["RunPlan", "WorldGoal", "GoalCondition", "GeometricAnswer", "resolve_run", "kb_plan", "dry_run_of", "geometric_answer", "NO_DRY_RUN_IN_A_ROOM",
            "world_goal", "OBJECT_SIDE"]
 
 #: ends of explanation chains about the object (what the physics will need of it): no
@@ -277,6 +277,10 @@ def _recognition_factory(scene_name: str, recogniser, camera):
     return make
 
 
+#: why an in_room placement has no kinematic dry run
+NO_DRY_RUN_IN_A_ROOM = "no dry run in a room: the robot must find the object before its geometry can be checked"
+
+
 def dry_run_of(plan: RunPlan, *, seed: int, placement: str, solver: str = "daqp"):
     """The kinematic dry run (:mod:`planner.dry_run`) of ``plan`` in the scene its run
     would build (``seed``, ``placement``, the plan's part); RunError where the run would
@@ -346,6 +350,8 @@ def geometric_answer(reasoner, args, feasibility) -> GeometricAnswer:
 
     seed = 0 if args.seed is None else args.seed
     obj = args.object or reasoner.default_object(args.task)
+    if args.placement == "in_room":
+        return GeometricAnswer(seed, args.placement, skipped=NO_DRY_RUN_IN_A_ROOM)
     try:
         plan = kb_plan(reasoner, args.task, obj=obj, robot=args.robot, placement=args.placement, part=args.part,
                        feasibility=feasibility)

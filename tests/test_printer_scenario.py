@@ -227,6 +227,14 @@ def _run(tmp_path, capsys, *argv):
     return code, json.loads((out / "summary.json").read_text()), stdout
 
 
+def test_feasible_in_a_room_says_why_there_is_no_dry_run(capsys):
+    from planner.cli import main
+
+    assert main(["feasible", "operate_printer", "--robot", "pr2", "--seed", "3"]) == 0
+    out = capsys.readouterr().out
+    assert "feasible" in out and "dry run (seed 3, in_room): none: no dry run in a room" in out
+
+
 @pytest.mark.sweep  # about 2 minutes of wall time: make test-sweep
 def test_pr2_operates_the_printer(tmp_path, capsys):
     code, s, stdout = _run(tmp_path, capsys, "--robot", "pr2", "--seed", "1")
