@@ -105,6 +105,9 @@ class NearestObstacles:
     candidate only if every corner is in front of its plane (or less than ``TOLERANCE``
     behind it, where a constraint pushes it back): a desk's front plane, extended, passes
     through the base of a robot standing beside the desk, and is no obstacle to it.
+    Nor is a face farther than ``reach`` from every corner (the segment's distance): its
+    plane, extended, would hold the base back in the open room (the before-point of a
+    printer near a desk's end is 0.3 m from the plane of the desk's side, which is 2 m away).
     Candidates are ranked by the distance of the corners' centre to the face (the segment).
     Fewer candidates than ``count`` leave the rest as a plane 1000 m away (x = -1000, facing
     +x), which no constraint notices.  The ranking is redone at every update: a frame jumps
@@ -115,17 +118,20 @@ class NearestObstacles:
     FAR = (np.array([-1000.0, 0.0, 0.0]), np.eye(3))
     TOLERANCE = 0.03  # [m]
 
-    def __init__(self, faces: Sequence, outline: Callable[[], np.ndarray], count: int = 3):
+    def __init__(self, faces: Sequence, outline: Callable[[], np.ndarray], count: int = 3, reach: float = 0.5):
         if count < 1:
             raise ValueError(f"count must be at least 1, got {count}")
-        self.faces, self._outline, self.count = list(faces), outline, int(count)
+        if not reach > 0:
+            raise ValueError(f"reach must be positive, got {reach!r}")
+        self.faces, self._outline, self.count, self.reach = list(faces), outline, int(count), float(reach)
         self._frames: dict = {}
 
     def update(self, t: float) -> None:
         corners = np.atleast_2d(np.asarray(self._outline(), float))[:, :2]
         centre = corners.mean(axis=0)
         ranked = sorted((f for f in self.faces
-                         if min(f.signed_distance(c) for c in corners) > -self.TOLERANCE),
+                         if min(f.signed_distance(c) for c in corners) > -self.TOLERANCE
+                         and min(f.distance(c) for c in corners) <= self.reach),
                         key=lambda f: f.distance(centre))
         frames = {}
         for i in range(self.count):

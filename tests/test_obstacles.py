@@ -29,8 +29,9 @@ def test_the_nearest_faces_in_front_of_the_base_are_published_nearest_first():
     faces = [_face(1.0, 0.0, -1.0, 0.0),  # 1.0 ahead
              _face(0.0, -0.6, 0.0, 1.0),  # 0.6 to the right
              _face(0.1, 3.0, 1.0, 0.0),  # a desk's side beside the base: its plane cuts the base
-             _face(-3.0, 0.0, 1.0, 0.0)]  # 3.0 behind
-    src = NearestObstacles(faces, lambda: base + square, count=4)
+             _face(-3.0, 0.0, 1.0, 0.0),  # 3.0 behind
+             _face(0.5, 3.0, -1.0, 0.0, half=0.2)]  # its plane 0.3 ahead, the face itself 2.6 m away
+    src = NearestObstacles(faces, lambda: base + square, count=4, reach=5.0)
     src.update(0.0)
     frames = src.frames()
     assert list(frames) == [f"obstacles/nearest_{i}" for i in range(1, 5)]
@@ -38,15 +39,19 @@ def test_the_nearest_faces_in_front_of_the_base_are_published_nearest_first():
     assert P1[:2] == pytest.approx([0.0, -0.6]) and R1[:, 0] == pytest.approx([0.0, 1.0, 0.0])
     assert R1[:, 2] == pytest.approx([0.0, 0.0, 1.0]) and np.linalg.det(R1) == pytest.approx(1.0)
     assert frames["obstacles/nearest_2"][0][:2] == pytest.approx([1.0, 0.0])
-    assert frames["obstacles/nearest_3"][0][:2] == pytest.approx([-3.0, 0.0])
-    assert frames["obstacles/nearest_4"] is NearestObstacles.FAR  # fewer faces than asked for
+    assert frames["obstacles/nearest_3"][0][:2] == pytest.approx([0.5, 3.0])  # 2.84 m from the centre
+    assert frames["obstacles/nearest_4"][0][:2] == pytest.approx([-3.0, 0.0])
+    near = NearestObstacles(faces, lambda: base + square, count=3, reach=1.0)  # faces within 1 m of a corner
+    near.update(0.0)
+    assert [P[:2].tolist() for P, _ in near.frames().values()][:2] == [[0.0, -0.6], [1.0, 0.0]]
+    assert near.frames()["obstacles/nearest_3"] is NearestObstacles.FAR  # fewer faces than asked for
     base[:] = [0.0, -0.4]  # nearer the right-hand face: the ranking follows the base
     src.update(0.1)
     assert src.frames()["obstacles/nearest_1"][0][:2] == pytest.approx([0.0, -0.6])
 
 
 def test_sensing_gives_published_frames_at_rest_and_other_frames_from_the_scene():
-    src = NearestObstacles([_face(1.0, 0.0, -1.0, 0.0)], lambda: np.zeros((1, 2)), count=1)
+    src = NearestObstacles([_face(1.0, 0.0, -1.0, 0.0)], lambda: np.zeros((1, 2)), count=1, reach=2.0)
 
     def link_state(name):
         raise KeyError(name)
