@@ -29,6 +29,7 @@ Regenerate with ``python -m ontology.assets`` (deterministic for one Pillow vers
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,7 +38,9 @@ from typing import Optional
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-__all__ = ["ASSET_DIR", "PrinterFront", "printer_front_from_kb", "make_printer_assets", "asset_path"]
+__all__ = ["ASSET_DIR", "PrinterFront", "FrontStyle", "printer_front_from_kb", "front_texture", "skin_files",
+           "make_printer_assets", "asset_path", "asset_roots", "resolve_asset", "staged_assets",
+           "LAYER_ASSET_DIR"]
 
 ASSET_DIR = Path(__file__).resolve().parent / "assets"
 _ATLAS = 1024  # px, square texture of the OBJ: the front on top, a grey strip below
@@ -90,25 +93,42 @@ def printer_front_from_kb(graph, obj: str = "printer") -> PrinterFront:
         cover_z=num(f"{obj}_body", "height"))
 
 
+@dataclass(frozen=True)
+class FrontStyle:
+    """How :func:`front_texture` paints a front: the brand and model lines, the colours
+    (RGB) of the body, the cover strip and the brand, and the seed of the barcode and the
+    blobs.  The defaults are the shipped printer's."""
+
+    brand: str = "ROBOHOW"
+    model: str = "LaserPrint 45 dn"
+    body: tuple = (214, 216, 220)
+    cover: tuple = (188, 190, 196)
+    ink: tuple = (24, 52, 120)
+    text: tuple = (40, 40, 46)
+    seed: int = 7
+
+
 def _font(size: int) -> ImageFont.ImageFont:
     return ImageFont.load_default(size=size)
 
 
-def front_texture(front: PrinterFront, *, seed: int = 7) -> Image.Image:
-    """The front face image (see the module docstring)."""
+def front_texture(front: PrinterFront, *, seed: Optional[int] = None,
+                  style: FrontStyle = FrontStyle()) -> Image.Image:
+    """The front face image (see the module docstring), painted in ``style`` (``seed``,
+    when given, replaces the style's)."""
     W, H = front.width_px, front.height_px
-    img = Image.new("RGB", (W, H), (214, 216, 220))
+    img = Image.new("RGB", (W, H), tuple(style.body))
     d = ImageDraw.Draw(img)
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(style.seed if seed is None else seed)
 
     # cover (top strip) and its seam
     _, v_seam = front.pixel(0.0, front.cover_z)
-    d.rectangle([0, 0, W, v_seam], fill=(188, 190, 196))
+    d.rectangle([0, 0, W, v_seam], fill=tuple(style.cover))
     d.line([0, v_seam, W, v_seam], fill=(90, 92, 98), width=3)
 
     # brand and model lines (upper middle)
-    d.text((W * 0.30, H * 0.16), "ROBOHOW", font=_font(72), fill=(24, 52, 120))
-    d.text((W * 0.31, H * 0.27), "LaserPrint 45 dn", font=_font(34), fill=(40, 40, 46))
+    d.text((W * 0.30, H * 0.16), style.brand, font=_font(72), fill=tuple(style.ink))
+    d.text((W * 0.31, H * 0.27), style.model, font=_font(34), fill=tuple(style.text))
 
     # control panel right of the brand: display and four keys
     d.rounded_rectangle([W * 0.70, H * 0.13, W * 0.96, H * 0.40], radius=12, fill=(60, 62, 70))
@@ -140,15 +160,18 @@ def front_texture(front: PrinterFront, *, seed: int = 7) -> Image.Image:
     d.text((u0 + 12, v0 + 8), "A4 / Letter  500", font=_font(20), fill=(50, 50, 56))
 
     # output slot, barcode and checker blocks between the panel and the tray
+    # (kept above the tray's outline, whose top is at v0, on a front with a tall tray)
     d.rectangle([W * 0.25, H * 0.45, W * 0.75, H * 0.50], fill=(40, 40, 44))
+    bar_bottom = min(H * 0.66, v0 - 8)
     x = W * 0.06
     for bar in rng.integers(1, 5, size=48):
-        d.rectangle([x, H * 0.56, x + bar * 2, H * 0.66], fill=(15, 15, 15))
+        d.rectangle([x, bar_bottom - H * 0.10, x + bar * 2, bar_bottom], fill=(15, 15, 15))
         x += bar * 2 + int(rng.integers(2, 6))
+    checker_top = min(H * 0.55, v0 - 8 - 66)
     for i in range(6):
         for j in range(3):
             if (i + j) % 2 == 0:
-                u, v = W * 0.62 + i * 22, H * 0.55 + j * 22
+                u, v = W * 0.62 + i * 22, checker_top + j * 22
                 d.rectangle([u, v, u + 21, v + 21], fill=(25, 25, 25))
     # coloured blobs: texture for the feature detector, on the cover strip and on the tray
     # front below its handle, away from the labelled parts
@@ -186,23 +209,40 @@ def _obj_text(front: PrinterFront, *, mtl: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _png(image: Image.Image) -> bytes:
+    import io
+
+    buf = io.BytesIO()
+    image.save(buf, format="PNG", optimize=False)
+    return buf.getvalue()
+
+
+def skin_files(front: PrinterFront, texture: Image.Image, *, stem: str = "printer") -> dict[str, bytes]:
+    """The textured skin of a printer showing ``texture`` on its front (+x) face: file name
+    -> contents of ``<stem>.obj``, ``<stem>.mtl`` and ``<stem>_atlas.png`` (the OBJ names
+    the MTL, the MTL the atlas, both by bare file name: the three stay together)."""
+    if front.height_px > _ATLAS:
+        raise ValueError(f"a front texture at most {_ATLAS} px high fits the atlas, not {front.height_px}")
+    atlas = Image.new("RGB", (_ATLAS, _ATLAS), (150, 152, 158))
+    atlas.paste(texture.convert("RGB").resize((_ATLAS, front.height_px)), (0, 0))
+    mtl = (f"# robohow printer (generated by ontology/assets.py)\n"
+           f"newmtl front\nKa 1 1 1\nKd 1 1 1\nmap_Kd {stem}_atlas.png\n")
+    return {f"{stem}_atlas.png": _png(atlas), f"{stem}.mtl": mtl.encode(),
+            f"{stem}.obj": _obj_text(front, mtl=f"{stem}.mtl").encode()}
+
+
 def make_printer_assets(out_dir: Path, front: PrinterFront) -> list[Path]:
     """Write the printer's assets into ``out_dir/printer``; returns the files written."""
     folder = Path(out_dir) / "printer"
     folder.mkdir(parents=True, exist_ok=True)
     texture = front_texture(front)
-    atlas = Image.new("RGB", (_ATLAS, _ATLAS), (150, 152, 158))
-    atlas.paste(texture.resize((_ATLAS, front.height_px)), (0, 0))
-    files = {"front_texture.png": texture, "printer_atlas.png": atlas}
+    files = {"front_texture.png": _png(texture), **skin_files(front, texture, stem="printer")}
     written = []
-    for name, image in files.items():
+    for name in ("front_texture.png", "printer_atlas.png", "printer.mtl", "printer.obj"):
         path = folder / name
-        image.save(path, format="PNG", optimize=False)
+        path.write_bytes(files[name])
         written.append(path)
-    (folder / "printer.mtl").write_text("# robohow printer (generated by ontology/assets.py)\n"
-                                        "newmtl front\nKa 1 1 1\nKd 1 1 1\nmap_Kd printer_atlas.png\n")
-    (folder / "printer.obj").write_text(_obj_text(front, mtl="printer.mtl"))
-    return written + [folder / "printer.mtl", folder / "printer.obj"]
+    return written
 
 
 #: the office's distractor textures: file -> (background colour, words, seed).  Busy on
@@ -244,6 +284,66 @@ def make_office_assets(out_dir: Path) -> list[Path]:
         distractor_texture(background, words, seed=seed).save(path, format="PNG", optimize=False)
         written.append(path)
     return written
+
+
+#: the folder of a user layer that holds its entries' assets, one folder per object:
+#: ``<layer>/assets/<object>/...``, named in the layer's Turtle as ``"<object>/<file>"``
+LAYER_ASSET_DIR = "assets"
+
+_STAGED: list = []  # roots searched while kb add checks a file whose assets are not stored yet
+
+
+@contextlib.contextmanager
+def staged_assets(root: Path):
+    """While in the block, :func:`asset_roots` also searches ``root`` (``kb add`` checks
+    a new object with its assets in a staging folder, before anything is stored)."""
+    _STAGED.append(Path(root))
+    try:
+        yield
+    finally:
+        _STAGED.remove(Path(root))
+
+
+def asset_roots(kb=None) -> list[Path]:
+    """Where KB asset paths are looked up, in order: the shipped :data:`ASSET_DIR`, the
+    assets being staged by ``kb add`` (:func:`staged_assets`), then ``assets/`` of every
+    user layer that ``kb`` was loaded from (the folders of its non-shipped files; for a
+    plain graph, or a ``kb`` without layer files, the default layer's)."""
+    from .kb import SHIPPED_FILES
+
+    roots = [ASSET_DIR, *reversed(_STAGED)]
+    shipped = {Path(p).resolve() for p in SHIPPED_FILES}
+    layers = []
+    for path in getattr(kb, "paths", ()) or ():
+        path = Path(path)
+        if path.resolve() not in shipped and path.parent not in layers:
+            layers.append(path.parent)
+    if not layers:
+        from .extension import default_layer_dir
+
+        layers = [default_layer_dir()]
+    roots += [layer / LAYER_ASSET_DIR for layer in layers]
+    out = []
+    for r in roots:
+        if r not in out:
+            out.append(r)
+    return out
+
+
+def resolve_asset(asset: str, kb=None) -> Optional[Path]:
+    """The file of a KB asset path: an absolute path as it is, else the first of
+    :func:`asset_roots` that has it.  ``None`` when none has it, or when the relative path
+    climbs out of its root (``..``)."""
+    path = Path(asset)
+    if path.is_absolute():
+        return path if path.is_file() else None
+    if ".." in path.parts or not path.parts:
+        return None
+    for root in asset_roots(kb):
+        candidate = root / path
+        if candidate.is_file():
+            return candidate
+    return None
 
 
 def asset_path(relative: str, *, root: Optional[Path] = None) -> Path:

@@ -43,8 +43,11 @@ wrong types are errors naming the key (``drawer.travel: missing``).
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
+import re
+import shutil
 import tempfile
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -82,6 +85,8 @@ __all__ = [
     "load_layered",
     "remove_entry",
     "yaml_to_turtle",
+    "yaml_entry",
+    "entry_asset_dir",
 ]
 
 
@@ -270,6 +275,30 @@ def _yaml_mapping(text: str) -> dict:
     return data
 
 
+def yaml_entry(text: str, *, source: str) -> tuple[str, dict[str, bytes]]:
+    """:func:`yaml_to_turtle` with the assets the description brings (a printer's front
+    picture and skin, :mod:`ontology.printer_form`: relative asset path -> contents;
+    empty for furniture and robots).  A printer's picture file is read from the folder
+    of ``source``."""
+    from .printer_form import is_printer_form, printer_entry
+    from .short_form import ShortFormError
+
+    data = _yaml_mapping_of(text, source)
+    if is_printer_form(data):
+        try:
+            return printer_entry(data, source=source, base_dir=Path(source).parent)
+        except ShortFormError as e:
+            raise ExtensionError(e.errors, source=source) from None
+    return yaml_to_turtle(text, source=source), {}
+
+
+def _yaml_mapping_of(text: str, source: str) -> dict:
+    try:
+        return _yaml_mapping(text)
+    except ExtensionError as e:
+        raise ExtensionError(e.errors, source=source) from None
+
+
 def yaml_to_turtle(text: str, *, source: str) -> str:
     """Turn a short YAML description into complete OWL Turtle: a piece of furniture (a
     chest of drawers, a cupboard with a hinged door: :func:`ontology.short_form.read_short_form`)
@@ -282,10 +311,14 @@ def yaml_to_turtle(text: str, *, source: str) -> str:
     from .short_form import ShortFormError, short_form_turtle
     from .platform_form import PlatformFormError, is_platform_form, platform_turtle
 
+    from .printer_form import is_printer_form
+
     try:
         data = _yaml_mapping(text)
         if is_platform_form(data):
             return platform_turtle(data, source=source)
+        if is_printer_form(data):
+            return yaml_entry(text, source=source)[0]
         return short_form_turtle(data, source=source)
     except (ExtensionError, ShortFormError, PlatformFormError) as e:
         raise ExtensionError(e.errors, source=source) from None
@@ -308,8 +341,8 @@ def _parse_error(e: Exception) -> str:
     return " ".join(str(e).split())
 
 
-def _to_turtle(path: Path) -> tuple[str, Graph]:
-    """The file as Turtle text, and its graph."""
+def _to_turtle(path: Path) -> tuple[str, Graph, dict[str, bytes]]:
+    """The file as Turtle text, its graph, and the assets it brings (:func:`yaml_entry`)."""
     suffix = path.suffix.lower()
     if suffix not in _TURTLE + _RDFXML + _YAML:
         raise ExtensionError([f"unsupported file type {path.suffix!r}: use .ttl (Turtle), "
@@ -318,8 +351,9 @@ def _to_turtle(path: Path) -> tuple[str, Graph]:
         text = read_text(path)  # at most 4 MiB (controller.documents)
     except DocumentError as e:
         raise ExtensionError([e.problem], source=str(path)) from None
+    assets: dict[str, bytes] = {}
     if suffix in _YAML:
-        text = yaml_to_turtle(text, source=str(path))
+        text, assets = yaml_entry(text, source=str(path))
     elif suffix in _RDFXML:
         g = Graph()
         try:
@@ -333,7 +367,7 @@ def _to_turtle(path: Path) -> tuple[str, Graph]:
         g.parse(data=text, format="turtle", publicID=path.resolve().as_uri())
     except Exception as e:  # rdflib raises BadSyntax and others
         raise ExtensionError([f"not valid Turtle: {_parse_error(e)}"], source=str(path)) from None
-    return text, g
+    return text, g, assets
 
 
 def _described(g: Graph, base: KnowledgeBase) -> tuple[list[str], list[str]]:
@@ -376,26 +410,46 @@ def add_file(path: PathLike, *, layer_dir: Optional[PathLike] = None,
     problem = _layer_problem(layer)
     if problem:
         raise ExtensionError([problem], source=str(source))
-    text, graph = _to_turtle(source)
-    # checked first without the lock (a rejected file does not even create the layer),
-    # then, if the layer changed meanwhile, again under it: the checks see what is written
-    seen = _layer_state(layer)
-    result = _checked(source, text, graph, layer, cache_dir=cache_dir, check=check)
-    with layer_lock(layer):
-        if _layer_state(layer) != seen:
-            result = _checked(source, text, graph, layer, cache_dir=cache_dir, check=check)
-        from .shipped_facts import record_verdict
+    text, graph, assets = _to_turtle(source)
+    with tempfile.TemporaryDirectory(prefix="robohow-assets-") as staging:
+        # the assets wait outside the layer while the file is checked (the simulation's check
+        # finds them there: ontology.assets.staged_assets); nothing is in the layer yet
+        _write_assets(Path(staging), assets)
+        # checked first without the lock (a rejected file does not even create the layer),
+        # then, if the layer changed meanwhile, again under it: the checks see what is written
+        seen = _layer_state(layer)
+        result = _checked(source, text, graph, layer, cache_dir=cache_dir, check=check, assets=assets,
+                          staging=Path(staging))
+        with layer_lock(layer):
+            if _layer_state(layer) != seen:
+                result = _checked(source, text, graph, layer, cache_dir=cache_dir, check=check, assets=assets,
+                                  staging=Path(staging))
+            from .shipped_facts import record_verdict
 
-        record_verdict(result.kb)  # the layer's next load need not compare again
-        _write_atomically(result.path, text)
+            record_verdict(result.kb)  # the layer's next load need not compare again
+            # the assets first, the Turtle last: the Turtle file is what makes the entry
+            # exist, so an add stopped in between leaves only an asset folder that no
+            # layer file names (the next add or remove of that name clears it)
+            entry_assets = _store_assets(layer, result.names[0], assets) if assets else None
+            try:
+                _write_atomically(result.path, text)
+            except BaseException:
+                if entry_assets is not None:
+                    shutil.rmtree(entry_assets, ignore_errors=True)
+                raise
     # the graph is the one HermiT just produced; only the file list changes
     kb = dataclasses.replace(result.kb, paths=tuple([*SHIPPED_FILES, *layer_files(layer)]))
     return dataclasses.replace(result, kb=kb)
 
 
-def _checked(source: Path, text: str, graph: Graph, layer: Path, *, cache_dir, check) -> AddResult:
+def _checked(source: Path, text: str, graph: Graph, layer: Path, *, cache_dir, check,
+             assets: Optional[dict] = None, staging: Optional[Path] = None) -> AddResult:
     """Every check of :func:`add_file` against the layer as it is now; returns what would
-    be stored (the reasoned knowledge base with the file, the names, the file to write)."""
+    be stored (the reasoned knowledge base with the file, the names, the file to write).
+    ``assets`` (relative path -> contents) wait in ``staging`` and must all lie in the
+    folder of the one object the file describes."""
+    from .assets import staged_assets
+
     existing = layer_files(layer)
     base = load_layered(layer, cache_dir=cache_dir)  # LayerError for a hand-placed file
 
@@ -409,6 +463,8 @@ def _checked(source: Path, text: str, graph: Graph, layer: Path, *, cache_dir, c
     if target is not None and target.exists() and not errors:  # e.g. a hand-made layer file
         errors.append(f"{target}: the layer already has a file of this name; remove it first "
                       "to replace it")
+    if assets and not errors:
+        errors += _asset_problems(assets, objects)
     if errors:
         raise ExtensionError(errors, source=str(source))
 
@@ -429,10 +485,70 @@ def _checked(source: Path, text: str, graph: Graph, layer: Path, *, cache_dir, c
         raise ExtensionError(changes, source=str(source))
     result = AddResult(objects=objects, robots=robots, path=target, kb=kb)
     if check is not None:
-        problems = check(kb, result)
+        with staged_assets(staging) if staging is not None else contextlib.nullcontext():
+            problems = check(kb, result)
         if problems:
             raise ExtensionError(problems, source=str(source))
     return result
+
+
+def _asset_problems(assets: dict, objects: Sequence[str]) -> list[str]:
+    """Why a file's assets cannot be stored with its entry: they must all be plain file
+    names in the folder of its one object, ``<object>/<file>``, and no shipped asset
+    folder may have that name (it would hide the layer's)."""
+    from .assets import ASSET_DIR
+
+    if len(objects) != 1:
+        return [f"a file that brings assets describes one object, not {len(objects)}"]
+    problems = []
+    for rel in assets:
+        parts = Path(rel).parts
+        if len(parts) != 2 or parts[0] != objects[0] or parts[1] in ("..", ".") or "/" in parts[1] \
+                or not re.fullmatch(r"[A-Za-z0-9_][A-Za-z0-9_.-]*", parts[1]):
+            problems.append(f"asset {rel!r}: an added object's assets are files of its own folder "
+                            f"({objects[0]}/<file>)")
+    if (ASSET_DIR / objects[0]).exists():
+        problems.append(f"the shipped assets have a folder {objects[0]}/ already; choose another object name")
+    return problems
+
+
+def _write_assets(folder: Path, assets: dict) -> None:
+    for rel, data in assets.items():
+        path = folder / rel
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(data)
+
+
+def entry_asset_dir(layer: Path, name: str) -> Path:
+    """Where the user layer keeps the assets of its entry ``name``: ``<layer>/assets/<name>``."""
+    from .assets import LAYER_ASSET_DIR
+
+    return Path(layer) / LAYER_ASSET_DIR / name
+
+
+def _store_assets(layer: Path, name: str, assets: dict) -> Path:
+    """Put the entry's assets in ``<layer>/assets/<name>`` at once: written into a
+    temporary folder beside it (files synced), which then takes the folder's name (a
+    leftover folder of that name, whose entry has no Turtle file, is replaced)."""
+    final = entry_asset_dir(layer, name)
+    final.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{name}-", suffix=".tmp", dir=final.parent))
+    try:
+        for rel, data in assets.items():
+            path = tmp / Path(rel).name
+            with open(path, "wb") as f:
+                f.write(data)
+                f.flush()
+                os.fsync(f.fileno())
+            os.chmod(path, 0o644)
+        os.chmod(tmp, 0o755)
+        if final.exists():  # an orphan of an interrupted add or remove (checked: no Turtle names it)
+            shutil.rmtree(final)
+        os.replace(tmp, final)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return final
 
 
 LOCK_NAME = ".lock"
@@ -576,7 +692,10 @@ def _remove_checked(name: str, layer: Path, *, cache_dir) -> LayerEntry:
         except KnowledgeBaseError as e:
             raise ExtensionError([f"the rest of the layer needs {entry.path.name}: without it, {e}"],
                                  source=name) from None
-    entry.path.unlink()
+    entry.path.unlink()  # the entry is gone with its Turtle; then its assets
+    assets = entry_asset_dir(layer, name)
+    if assets.is_dir():
+        shutil.rmtree(assets, ignore_errors=True)
     return entry
 
 

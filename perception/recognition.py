@@ -350,7 +350,8 @@ class PlanarModel:
     def from_kb(cls, kb, obj: str = "printer", *, asset_dir: Optional[Path] = None,
                 training: TrainingViews = TrainingViews()) -> "PlanarModel":
         """The front face of ``obj`` from the knowledge base: ``rh:frontTextureAsset`` (a
-        path relative to ``asset_dir``, default :data:`ontology.assets.ASSET_DIR`),
+        path relative to ``asset_dir``; by default looked up in the shipped assets, then in
+        the user layer ``kb`` was loaded from: :func:`ontology.assets.resolve_asset`),
         ``rh:width`` (y), ``rh:depth`` (x), ``rh:height`` (z), checked against
         ``rh:textureWidthPx`` / ``rh:textureHeightPx`` when present.
 
@@ -383,12 +384,20 @@ class PlanarModel:
 
         relative = str(fact("frontTextureAsset"))
         width, depth, height = metres("width"), metres("depth"), metres("height")
-        if asset_dir is None:
-            from ontology.assets import ASSET_DIR as asset_dir
-        path = Path(asset_dir) / relative
-        if not path.is_file():
-            raise RecognitionModelError(f"rh:{name} rh:frontTextureAsset {relative!r} is not a file in {asset_dir} "
-                                        "(python -m ontology.assets regenerates the shipped assets)")
+        if asset_dir is None:  # the shipped assets, then the user layer's (kb add)
+            from ontology.assets import asset_roots, resolve_asset
+
+            path = resolve_asset(relative, kb)
+            if path is None:
+                raise RecognitionModelError(
+                    f"rh:{name} rh:frontTextureAsset {relative!r} is not a file in "
+                    f"{', '.join(str(r) for r in asset_roots(kb))} "
+                    "(python -m ontology.assets regenerates the shipped assets)")
+        else:
+            path = Path(asset_dir) / relative
+            if not path.is_file():
+                raise RecognitionModelError(f"rh:{name} rh:frontTextureAsset {relative!r} is not a file in {asset_dir} "
+                                            "(python -m ontology.assets regenerates the shipped assets)")
         texture = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
         if texture is None:
             raise RecognitionModelError(f"rh:{name}: cannot read the texture image {path}")

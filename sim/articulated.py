@@ -139,7 +139,7 @@ class ArticulatedModel:
         """The model of the knowledge-base object ``obj`` (``kb``: an
         :class:`ontology.kb.KnowledgeBase`); raises :class:`UnbuildableObjectError` naming
         what the simulation needs."""
-        return _Reader(kb.graph, obj).model(cls)
+        return _Reader(kb.graph, obj, kb=kb).model(cls)
 
     # ---------------------------------------------------------------- geometry
     def link(self, name: str) -> LinkModel:
@@ -291,8 +291,8 @@ def _inertial(link: LinkModel) -> Tuple[float, np.ndarray, Tuple[float, float, f
 class _Reader(ModelReader):
     """Reads one object's links, joints and features from an (inferred) KB graph."""
 
-    def __init__(self, graph, obj: str):
-        super().__init__(graph, obj, "Object", "object", UnbuildableObjectError)
+    def __init__(self, graph, obj: str, *, kb=None):
+        super().__init__(graph, obj, "Object", "object", UnbuildableObjectError, kb=kb)
         self.obj = obj
 
     def model(self, cls) -> ArticulatedModel:

@@ -11,14 +11,16 @@ from typing import Optional, Tuple
 
 class ModelReader:
     """The individual ``rh:<name>`` of ``cls`` in ``graph``; ``error`` is raised by :meth:`fail`
-    (and for an unknown name, listing the known ones as ``kind``)."""
+    (and for an unknown name, listing the known ones as ``kind``).  ``kb``, the knowledge
+    base the graph is of, says where its asset paths are found (its user layer's
+    ``assets/``: :func:`ontology.assets.asset_roots`)."""
 
-    def __init__(self, graph, name: str, cls: str, kind: str, error: type):
+    def __init__(self, graph, name: str, cls: str, kind: str, error: type, *, kb=None):
         from rdflib import RDF
 
         from ontology.kb import RH
 
-        self.g, self.RH, self.RDF, self.name, self.error = graph, RH, RDF, name, error
+        self.g, self.RH, self.RDF, self.name, self.error, self.kb = graph, RH, RDF, name, error, kb
         self.iri = RH[name]
         if (self.iri, RDF.type, RH[cls]) not in graph:
             known = sorted(self.local(s) for s in set(graph.subjects(RDF.type, RH[cls])))
@@ -32,16 +34,16 @@ class ModelReader:
         raise self.error(f"{self.name}: {message}")
 
     def asset(self, node, asset: str, what: str) -> str:
-        """The file of a KB asset path (relative to ``ontology/assets``, or absolute); fails
-        naming ``node`` and ``what`` when it does not exist."""
-        import os
+        """The file of a KB asset path (absolute, or relative to ``ontology/assets`` or to a
+        user layer's ``assets/``: :func:`ontology.assets.resolve_asset`); fails naming
+        ``node`` and ``what`` when it does not exist."""
+        from ontology.assets import asset_roots, resolve_asset
 
-        from ontology.assets import ASSET_DIR
-
-        path = asset if os.path.isabs(asset) else os.path.join(ASSET_DIR, asset)
-        if not os.path.isfile(path):
-            self.fail(f"rh:{self.local(node)}: {what} {path} does not exist")
-        return path
+        path = resolve_asset(asset, self.kb)
+        if path is None:
+            where = ", ".join(str(r) for r in asset_roots(self.kb))
+            self.fail(f"rh:{self.local(node)}: {what} {asset} does not exist (looked in {where})")
+        return str(path)
 
     def text(self, node, prop: str, *, required: bool = False) -> Optional[str]:
         v = self.g.value(node, self.RH[prop])

@@ -54,12 +54,12 @@ class RoomModel:
 
     @classmethod
     def from_kb(cls, kb, name: str) -> "RoomModel":
-        return _RoomReader(kb.graph, name).model()
+        return _RoomReader(kb.graph, name, kb=kb).model()
 
 
 class _RoomReader(ModelReader):
-    def __init__(self, graph, name: str):
-        super().__init__(graph, name, "Room", "room", UnbuildableObjectError)
+    def __init__(self, graph, name: str, *, kb=None):
+        super().__init__(graph, name, "Room", "room", UnbuildableObjectError, kb=kb)
 
     def model(self) -> RoomModel:
         g, RH, iri = self.g, self.RH, self.iri
