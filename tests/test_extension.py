@@ -42,6 +42,10 @@ BROKEN = {
                          "rh:broken_inconsistent_drawer is both a rh:", "rh:Drawer", "rh:Handle", "disjoint"),
     "not_yaml.yaml": ("not valid YAML: line 5",),
     "missing_travel.yaml": ("drawer.travel: missing",),
+    "printer_texture_escapes.yaml": ("printer.texture: '../compact_printer_front.png' climbs out of the "
+                                     "description's folder",),
+    "printer_texture_not_an_image.yaml": ("printer.texture: 'not_yaml.yaml' is not an image: a PNG or a JPEG "
+                                          "file is needed",),
 }
 
 
