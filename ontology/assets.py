@@ -106,6 +106,8 @@ class FrontStyle:
     ink: tuple = (24, 52, 120)
     text: tuple = (40, 40, 46)
     seed: int = 7
+    layout: str = "panel"  # "panel": display, keys, barcode (the shipped); "grid": vents, a code matrix, stripes
+    tray_label: str = "A4 / Letter  500"
 
 
 def _font(size: int) -> ImageFont.ImageFont:
@@ -126,6 +128,10 @@ def front_texture(front: PrinterFront, *, seed: Optional[int] = None,
     d.rectangle([0, 0, W, v_seam], fill=tuple(style.cover))
     d.line([0, v_seam, W, v_seam], fill=(90, 92, 98), width=3)
 
+    if style.layout not in ("panel", "grid"):
+        raise ValueError(f"front layout {style.layout!r} unknown (panel, grid)")
+    if style.layout == "grid":
+        return _grid_front(front, img, d, rng, style, v_seam)
     # brand and model lines (upper middle)
     d.text((W * 0.30, H * 0.16), style.brand, font=_font(72), fill=tuple(style.ink))
     d.text((W * 0.31, H * 0.27), style.model, font=_font(34), fill=tuple(style.text))
@@ -140,6 +146,12 @@ def front_texture(front: PrinterFront, *, seed: Optional[int] = None,
         d.ellipse([cx - 14, cy - 14, cx + 14, cy + 14], fill=colour, outline=(20, 20, 20), width=2)
         d.text((cx - 20, cy + 18), label, font=_font(14), fill=(230, 230, 230))
 
+    _button_and_tray(front, d, style)
+    return _barcode_and_blobs(front, img, d, rng, v_seam)
+
+
+def _button_and_tray(front: PrinterFront, d, style: FrontStyle) -> None:
+    """The power button and the tray's outline and handle slot, where the model has them."""
     # the power button where the KB puts it, with its symbol
     cx, cy = front.pixel(front.button_y, front.button_z)
     r = front.px(front.button_radius)
@@ -157,8 +169,19 @@ def front_texture(front: PrinterFront, *, seed: Optional[int] = None,
     hu0, hv = front.pixel(-front.handle_length / 2, front.tray_z)
     hu1, _ = front.pixel(front.handle_length / 2, front.tray_z)
     d.rounded_rectangle([hu0, hv - 10, hu1, hv + 10], radius=8, fill=(45, 45, 50))
-    d.text((u0 + 12, v0 + 8), "A4 / Letter  500", font=_font(20), fill=(50, 50, 56))
+    d.text((u0 + 12, v0 + 8), style.tray_label, font=_font(20), fill=(50, 50, 56))
 
+
+def _tray_box(front: PrinterFront):
+    u0, v0 = front.pixel(-front.tray_width / 2, front.tray_z + front.tray_height / 2)
+    u1, v1 = front.pixel(front.tray_width / 2, front.tray_z - front.tray_height / 2)
+    _, hv = front.pixel(-front.handle_length / 2, front.tray_z)
+    return u0, v0, u1, v1, hv
+
+
+def _barcode_and_blobs(front: PrinterFront, img, d, rng, v_seam) -> Image.Image:
+    W, H = front.width_px, front.height_px
+    u0, v0, u1, v1, hv = _tray_box(front)
     # output slot, barcode and checker blocks between the panel and the tray
     # (kept above the tray's outline, whose top is at v0, on a front with a tall tray)
     d.rectangle([W * 0.25, H * 0.45, W * 0.75, H * 0.50], fill=(40, 40, 44))
@@ -182,6 +205,71 @@ def front_texture(front: PrinterFront, *, seed: Optional[int] = None,
         rr = rng.uniform(6, 14)
         colour = tuple(int(c) for c in rng.integers(40, 230, size=3))
         d.ellipse([u - rr, v - rr, u + rr, v + rr], fill=colour)
+    return img
+
+
+def _grid_front(front: PrinterFront, img, d, rng, style: FrontStyle, v_seam) -> Image.Image:
+    """The ``grid`` layout: the brand on the side away from the button, a field of drawn
+    shapes (triangles, discs, bars: large, high-contrast, none repeated) beside it, a code
+    matrix and a big model number above the tray, the button and the tray where the model
+    has them, blobs on the cover strip and the tray front."""
+    W, H = front.width_px, front.height_px
+    u0, v0, u1, v1, hv = _tray_box(front)
+    bu, bv = front.pixel(front.button_y, front.button_z)
+    left = bu > W / 2  # the brand goes on the side away from the button
+    bx = W * (0.06 if left else 0.30)
+    d.text((bx, v_seam + H * 0.05), style.brand, font=_font(64), fill=tuple(style.ink))
+    d.text((bx + 4, v_seam + H * 0.05 + 72), style.model, font=_font(30), fill=tuple(style.text))
+
+    def shapes(x0, x1, y0, y1, n, size):
+        for _ in range(n):
+            u, v = rng.uniform(x0, x1), rng.uniform(y0, y1)
+            r = rng.uniform(*size)
+            colour = tuple(int(c) for c in rng.integers(0, 256, size=3))
+            if sum(colour) > 450:  # keep them darker than the face
+                colour = tuple(c // 3 for c in colour)
+            kind = rng.integers(0, 3)
+            if kind == 0:
+                a = rng.uniform(0, 2 * np.pi)
+                pts = [(u + r * np.cos(a + k * 2.1), v + r * np.sin(a + k * 2.1)) for k in range(3)]
+                d.polygon(pts, fill=colour)
+            elif kind == 1:
+                d.ellipse([u - r, v - r, u + r, v + r], fill=colour, outline=(10, 10, 10), width=2)
+            else:
+                w = r * rng.uniform(0.3, 0.8)
+                d.rectangle([u - r, v - w, u + r, v + w], fill=colour)
+
+    # the shape field beside the brand, clear of the button and its label
+    fx0, fx1 = (W * 0.64, W * 0.96) if not left else (W * 0.04, W * 0.36)
+    shapes(fx0, fx1, v_seam + H * 0.06, v_seam + H * 0.42, 18, (16, 34))
+    # a code matrix and the big model number between the brand and the tray
+    bottom = v0 - 10
+    cell = 20
+    rows = max(2, min(6, int((bottom - (v_seam + H * 0.42)) // cell)))
+    mx = W * (0.62 if not left else 0.06)
+    for r in range(rows):
+        for c in range(16):
+            if rng.random() < 0.5:
+                x, y = mx + c * cell, bottom - (rows - r) * cell
+                d.rectangle([x, y, x + cell - 1, y + cell - 1], fill=(20, 20, 24))
+    nx = W * (0.30 if not left else 0.62)
+    d.text((nx, bottom - rows * cell - 6), "".join(c for c in style.model if c.isdigit())[:3] or "01",
+           font=_font(rows * cell + 4), fill=tuple(style.ink))
+    sx0, sx1 = (W * 0.04, W * 0.28) if not left else (W * 0.40, W * 0.60)
+    if not left:  # below the button's label
+        shapes(sx0, sx1, min(bv + front.px(front.button_radius) + 40, bottom - 20), bottom - 12, 5, (10, 18))
+    else:
+        shapes(sx0, sx1, bottom - rows * cell, bottom - 12, 5, (10, 18))
+    _button_and_tray(front, d, style)
+    bands = [(14.0, v_seam - 14.0), (hv + 30.0, v1 - 16.0)]
+    for k in range(20):
+        top, bot = bands[k % 2]
+        if bot <= top:
+            continue
+        u, v = rng.uniform(0.06, 0.94) * W, rng.uniform(top, bot)
+        rr = rng.uniform(6, 14)
+        colour = tuple(int(c) for c in rng.integers(40, 230, size=3))
+        (d.ellipse if k % 3 else d.rectangle)([u - rr, v - rr, u + rr, v + rr], fill=colour)
     return img
 
 

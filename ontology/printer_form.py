@@ -31,8 +31,9 @@ stand point is 1 m in front of the face.
 ``texture`` is either the name of an image file next to the YAML file (PNG or JPEG, at
 most :data:`MAX_TEXTURE_BYTES`, :data:`MAX_TEXTURE_PX` px a side, its aspect that of the
 front: ``width`` by ``height`` + the cover's ``thickness``; a plain relative path inside
-the YAML's folder), or a mapping ``{brand, model, seed, body, cover, ink}`` from which the
-front is drawn like the shipped printer's (:func:`ontology.assets.front_texture`, the
+the YAML's folder), or a mapping ``{brand, model, seed, body, cover, ink, ...}`` from which the
+front is drawn like the shipped printer's (:func:`ontology.assets.front_texture`; also
+``layout``: ``panel`` as the shipped one, or ``grid``, and ``tray_label``; the
 button and the tray where the model puts them).  Either way the layer entry gets
 ``<object>/front_texture.png`` (1024 px wide) and the textured skin drawn from it,
 ``<object>/<object>.obj`` (+ ``.mtl``, ``_atlas.png``): :mod:`ontology.extension` stores
@@ -70,7 +71,8 @@ COVER_KEYS = {"thickness": False, "lip": False, "mass": False, "travel": False, 
 TRAY_KEYS = {"height": False, "width": False, "bottom": True, "mass": False, "travel": False, "resistance": True}
 HANDLE_KEYS = {"length": False, "thickness": False, "standoff": False, "friction": True}
 BUTTON_KEYS = {"side": "text", "inset": False, "drop": False, "radius": False}
-STYLE_KEYS = {"brand": "text", "model": "text", "seed": "int", "body": "rgb", "cover": "rgb", "ink": "rgb"}
+STYLE_KEYS = {"brand": "text", "model": "text", "seed": "int", "body": "rgb", "cover": "rgb", "ink": "rgb",
+              "layout": "text", "tray_label": "text"}
 
 D = Decimal
 
@@ -125,6 +127,9 @@ def _style(block, errors: list) -> Optional[dict]:
         if kind == "text":
             if not isinstance(v, str) or not v.strip() or len(v) > 40:
                 errors.append(f"{where}: must be a string of 1 to 40 characters, not {_brief(v)}")
+            elif k == "layout" and v.strip() not in ("panel", "grid"):
+                errors.append(f"{where}: {_brief(v)} is neither panel (display, keys, barcode) nor grid "
+                              "(vents, a code matrix, stripes)")
             else:
                 out[k] = v.strip()
         elif kind == "int":
@@ -547,6 +552,8 @@ def main(argv=None) -> int:
     ap.add_argument("--body", default="176 188 200", help="r g b of the face")
     ap.add_argument("--cover", default="84 96 118", help="r g b of the cover strip")
     ap.add_argument("--ink", default="170 36 40", help="r g b of the brand")
+    ap.add_argument("--layout", default="grid", choices=("panel", "grid"))
+    ap.add_argument("--tray-label", default="A4  250 sheets")
     args = ap.parse_args(argv)
     path = Path(args.yaml)
     spec = read_printer_form(parse_yaml(read_text(path)))
@@ -554,7 +561,8 @@ def main(argv=None) -> int:
         raise SystemExit(f"{path}: printer.texture is drawn at kb add, not a file")
     rgb = lambda s: tuple(int(c) for c in s.split())  # noqa: E731
     style = FrontStyle(brand=args.brand, model=args.model, body=rgb(args.body), cover=rgb(args.cover),
-                       ink=rgb(args.ink), text=(30, 30, 36), seed=args.seed)
+                       ink=rgb(args.ink), text=(30, 30, 36), seed=args.seed, layout=args.layout,
+                       tray_label=args.tray_label)
     W_px, H_px = _texture_size(spec)
     out = path.parent / spec["texture"]
     front_texture(_front(spec, W_px, H_px), style=style).save(out, format="PNG", optimize=False)
