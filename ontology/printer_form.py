@@ -332,6 +332,10 @@ def front_picture(spec: dict, *, base_dir: Path, errors: list):
     from .assets import FrontStyle, front_texture
 
     W_px, H_px = _texture_size(spec)
+    if H_px > 1024:
+        errors.append(f"printer: a front higher than it is wide ({spec['body']['height'] + spec['cover']['thickness']} m "
+                      f"by {spec['body']['width']} m) does not fit the skin's texture atlas")
+        return None
     if isinstance(spec["texture"], dict):
         style = FrontStyle(**spec["texture"])
         return front_texture(_front(spec, W_px, H_px), style=style)
@@ -344,10 +348,6 @@ def front_picture(spec: dict, *, base_dir: Path, errors: list):
         errors.append(f"printer.texture: {spec['texture']!r} is {w} x {h} px (aspect {w / h:.3f}), but the front is "
                       f"{spec['body']['width']} m wide and {spec['body']['height'] + spec['cover']['thickness']} m "
                       f"high (aspect {face:.3f}; the cover's thickness included)")
-        return None
-    if H_px > 1024:
-        errors.append(f"printer.texture: the front is more than 1024 px high at {W_px} px wide "
-                      "(a front higher than it is wide)")
         return None
     return image.resize((W_px, H_px), Image.LANCZOS) if (w, h) != (W_px, H_px) else image
 
