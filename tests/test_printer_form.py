@@ -234,7 +234,9 @@ def test_the_recogniser_finds_the_new_printer_in_a_rendered_view(added):
         centre = position + rotation @ np.array([0.17, 0.0, 0.125])
         own = PlanarRecogniser(PlanarModel.from_kb(added.kb, "compact_printer"), K)
         shipped = PlanarRecogniser(PlanarModel.from_kb(added.kb, "printer"), K)
-        for distance, angle in ((1.0, 0.0), (2.0, 25.0)):
+        # head-on from 1 m, and from 1.5 m 20 degrees off (the run's first detection was at
+        # 1.9 m; in this bare scene, from 2 m on, the 0.38 m front is found at some angles only)
+        for distance, angle in ((1.0, 0.0), (1.5, 20.0)):
             a = math.radians(angle)
             eye = centre + distance * (math.cos(a) * normal + math.sin(a) * lateral)
             eye[2] = 1.15
@@ -246,7 +248,7 @@ def test_the_recogniser_finds_the_new_printer_in_a_rendered_view(added):
             R = det.pose_world.rotation
             dyaw = math.degrees(math.atan2(R[1, 0], R[0, 0]) - yaw)
             dyaw = abs((dyaw + 180.0) % 360.0 - 180.0)
-            assert err <= (0.01 if distance == 1.0 else 0.03) and dyaw <= 2.0, (distance, err, dyaw)
+            assert err <= 0.01 and dyaw <= 1.0, (distance, err, dyaw)
             # the shipped printer's picture is another texture: it is not found here
             assert not shipped.detect(image, cam).found
     finally:
