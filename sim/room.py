@@ -11,8 +11,12 @@ task's object may stand on (``rh:objectSupport``).  From the seed, :func:`furnis
 2. draws the object's support and puts the object on it, its root at the support's top
    (the root link's highest shape), its front face flush with the support's front edge;
 3. draws the robot's start: a point within ``start_radius`` of the centre that keeps
-   ``clearance`` from every furnishing, and a heading that keeps the object at least
-   ``hidden_margin`` outside the camera's half field of view.
+   ``clearance`` from every furnishing and sees the object's front within ``face_view`` of
+   its normal and ``face_range`` of it (the recogniser finds a face up to about 45 degrees
+   off it and 3 m away: from farther, turning in place could not find it; seed 3 drew a
+   start 49 degrees aside, where the best image had 18 inliers of the 25 needed), and a
+   heading that keeps the object at least ``hidden_margin`` outside the camera's half
+   field of view.
 
 Same seed, same room.  The walls' inner planes are in :attr:`RoomLayout.walls` (for safety
 constraints that keep a base off them).
@@ -138,7 +142,8 @@ def _point_box_distance(point, lo, hi, position, yaw) -> float:
 
 
 def furnish(room: RoomModel, furnishing_models: dict, object_model, *, seed: int, camera_hfov: float,
-            clearance: float = 0.75, hidden_margin: float = math.radians(20.0)) -> RoomLayout:
+            clearance: float = 0.75, hidden_margin: float = math.radians(20.0),
+            face_view: float = math.radians(40.0), face_range: float = 2.8) -> RoomLayout:
     """Draw the room's layout from ``seed`` (module docstring).  ``furnishing_models`` maps
     each furnishing's KB name to its model; ``camera_hfov`` is the robot camera's horizontal
     field of view [rad]."""
@@ -186,17 +191,22 @@ def furnish(room: RoomModel, furnishing_models: dict, object_model, *, seed: int
         object_yaw = slot.yaw
     else:
         raise UnbuildableObjectError(f"room {room.name} has no rh:objectSupport for the task's object")
-    # the robot: near the centre, clear of the furnishings, the object out of view
+    # the robot: near the centre, clear of the furnishings, in front of the object's face
+    front = np.array([math.cos(object_yaw), math.sin(object_yaw)])
     for _ in range(500):
         r = room.start_radius * math.sqrt(rng.uniform())
         phi = rng.uniform(-math.pi, math.pi)
         xy = np.array([r * math.cos(phi), r * math.sin(phi)])
-        if all(_point_box_distance(xy, *_footprint(furnishing_models[n]), slots[n].position, slots[n].yaw) >= clearance
-               for n in names):
+        seen_from = xy - object_position[:2]
+        d = float(np.linalg.norm(seen_from))
+        in_front = float(seen_from @ front) >= math.cos(face_view) * d and d <= face_range
+        if in_front and all(_point_box_distance(xy, *_footprint(furnishing_models[n]), slots[n].position,
+                                                slots[n].yaw) >= clearance for n in names):
             break
     else:
         raise UnbuildableObjectError(f"room {room.name}: no start {clearance:g} m clear of the furnishings "
-                                     f"within {room.start_radius:g} m of the centre")
+                                     f"within {room.start_radius:g} m of the centre, {face_range:g} m and "
+                                     f"{math.degrees(face_view):.0f} degrees from the object's front")
     to_object = object_position[:2] - xy
     bearing = math.atan2(to_object[1], to_object[0])
     away = camera_hfov / 2 + hidden_margin
