@@ -373,12 +373,19 @@ Monitor = Annotated[Union[ExpressionMonitor, ExternalMonitor, AllMonitor, AnyMon
 # --- tasks and the program (§6.3, §6.4) -----------------------------------------------------
 
 class Task(_Strict):
-    """Constraints at three priorities (names in the program's ``constraints``) and monitors."""
+    """Constraints at three priorities (names in the program's ``constraints``) and monitors.
+
+    ``support`` names what a legged robot stands on while the task runs: ``double`` (both
+    soles, the default), ``left`` or ``right`` (one sole: the other swings).  The task's own
+    constraints do not read it; it selects which of the platform's balance templates its
+    safety level carries (the platform's support phases, ``knowledge.reasoner.merge_platform``).
+    """
 
     safety: list[str] = []
     primary: list[str] = Field(min_length=1)
     auxiliary: list[str] = []
     monitors: list[str] = []
+    support: Literal["double", "left", "right"] = "double"
 
 
 class State(_Strict):

@@ -328,11 +328,15 @@ class Reasoner:
         return [Feasibility.from_json(d) for d in data]
 
     def actions(self, task: str, *, obj: Optional[str] = None, placement: str = "near",
-                part: Optional[str] = None) -> dict:
+                part: Optional[str] = None, robot: Optional[str] = None) -> dict:
         """The ordered primitive actions of ``task`` for ``obj``: for each, its name, the
-        KB action, the capabilities and roles it requires and the object features bound."""
+        KB action, the capabilities and roles it requires and the object features bound.
+        With ``robot``, the actions as that robot does them (the variants of its
+        capabilities: a legged platform walks where a wheeled one drives)."""
         task, obj = self._task_object(task, obj)
-        options = self._options(obj or self.default_object(task), placement, part)
+        if robot is not None:
+            self._check(robot, self._robots, "robot")
+        options = self._options(obj or self.default_object(task), placement, part, robot)
         return self._json(f"robohow:actions_json({_atom(task)}, {_atom(obj)}, {options}, J)")
 
     def parts(self, obj: str) -> list[str]:
@@ -341,10 +345,12 @@ class Reasoner:
         rows = self.kb.sparql("SELECT DISTINCT ?p WHERE { ?o rh:hasFeature ?f . ?f rh:ofPart ?p }", o=obj)
         return sorted(self.kb.name(r[0]) for r in rows)
 
-    def _options(self, obj: str, placement: str, part: Optional[str]) -> str:
-        """The rules' options list: ``[placement(P), part(X)]``."""
+    def _options(self, obj: str, placement: str, part: Optional[str], robot: Optional[str] = None) -> str:
+        """The rules' options list: ``[placement(P), part(X), robot(R)]``."""
         placement = self._placement(placement)
         items = [f"placement({_atom(placement)})"]
+        if robot is not None:
+            items.append(f"robot({_atom(robot)})")
         if part is not None:
             known = self.parts(obj)
             if part not in known:
@@ -377,9 +383,10 @@ class Reasoner:
         else:
             self._check(robot, self._robots, "robot")
         task, obj = self._task_object(task, obj)
-        options = self._options(obj or self.default_object(task), placement, part)
+        options = self._options(obj or self.default_object(task), placement, part, robot)
         if action is not None:
-            names = [a["name"] for a in self.actions(task, obj=obj or None, placement=placement, part=part)["actions"]]
+            names = [a["name"] for a in self.actions(task, obj=obj or None, placement=placement, part=part,
+                                                     robot=robot)["actions"]]
             self._check(action, set(names), f"action of {task}")
         program = self._json(f"robohow:spec_json({_atom(task)}, {_atom(obj)}, {_atom(action or '')}, "
                              f"{options}, J)")
@@ -412,37 +419,69 @@ class Reasoner:
 
 
 def merge_platform(program: dict, fragment: dict) -> dict:
-    """See :meth:`Reasoner.with_platform` (merging twice gives the same program)."""
+    """See :meth:`Reasoner.with_platform` (merging twice gives the same program).
+
+    A legged platform's balance depends on what it stands on: ``fragment["supports"]``
+    holds, by support phase (``double``, ``left``, ``right``), the templates of that phase
+    (which soles are held, the support polygon the centre of mass stays in).  Each task
+    gets the common part and the part of its own ``support`` (default ``double``); a task
+    that names a phase the platform does not have is refused."""
     out = json.loads(json.dumps(program))  # a deep copy
-    clashes = []
-    for key in ("primitives", "expressions", "constraints", "monitors"):
-        section = out.setdefault(key, {})
-        for name, value in fragment.get(key, {}).items():
-            if name in section and section[name] != value:
-                clashes.append(f"{key}.{name}")
-            section[name] = value
-    if clashes:
-        raise KnowledgeBaseError(f"the program already uses {', '.join(clashes)} for something else than "
-                                 f"{fragment.get('robot', 'the platform')}'s safety constraints")
-    levels = fragment.get("levels", {})
-    monitors = list(fragment.get("task_monitors", []))  # a composite's members are not raised
-    for task in out.get("tasks", {}).values():
-        for level, names in levels.items():
+    clashes: list[str] = []
+    robot = fragment.get("robot", "the platform")
+
+    def add_entries(part: dict) -> None:
+        for key in ("primitives", "expressions", "constraints", "monitors"):
+            section = out.setdefault(key, {})
+            for name, value in part.get(key, {}).items():
+                if name in section and section[name] != value and f"{key}.{name}" not in clashes:
+                    clashes.append(f"{key}.{name}")
+                section[name] = value
+
+    def add_levels(task: dict, part: dict) -> None:
+        for level, names in part.get("levels", {}).items():
             if names:
                 current = task.setdefault(level, [])
                 current.extend(n for n in names if n not in current)
         mons = task.setdefault("monitors", [])
-        mons.extend(m for m in monitors if m not in mons)
+        mons.extend(m for m in part.get("task_monitors", []) if m not in mons)  # a composite's members are not raised
+
+    supports = fragment.get("supports") or {}
+    used = set()
+    for name, task in out.get("tasks", {}).items():
+        phase = task.get("support", "double")
+        if supports and phase not in supports:
+            raise KnowledgeBaseError(f"task {name} stands on support {phase!r}, which {robot} has no balance "
+                                     f"template for (its supports: {', '.join(sorted(supports))})")
+        if not supports and phase != "double":
+            raise KnowledgeBaseError(f"task {name} stands on support {phase!r}, but {robot} has no support phases "
+                                     f"(it does not stand on soles)")
+    add_entries(fragment)
+    for task in out.get("tasks", {}).values():
+        phase = task.get("support", "double")
+        if phase in supports and phase not in used:
+            add_entries(supports[phase])
+            used.add(phase)
+    if clashes:
+        raise KnowledgeBaseError(f"the program already uses {', '.join(clashes)} for something else than "
+                                 f"{robot}'s safety constraints")
+    for task in out.get("tasks", {}).values():
+        add_levels(task, fragment)
+        if task.get("support", "double") in supports:
+            add_levels(task, supports[task.get("support", "double")])
+    failure_events = list(fragment.get("failure_events", []))
+    for part in supports.values():
+        failure_events.extend(e for e in part.get("failure_events", []) if e not in failure_events)
     failures = out.get("failure") or ["failure"]
     rerouted = []
     for name, state in out.get("states", {}).items():
         transitions = state.setdefault("transitions", {})
-        for event in fragment.get("failure_events", []):
+        for event in failure_events:
             if transitions.get(event, failures[0]) not in failures:  # a program cannot switch safety off
                 rerouted.append(f"{name}: {event} -> {transitions[event]}")
             transitions.setdefault(event, failures[0])
     if rerouted:
-        raise KnowledgeBaseError(f"the program sends {fragment.get('robot', 'the platform')}'s safety events "
+        raise KnowledgeBaseError(f"the program sends {robot}'s safety events "
                                  f"elsewhere than to failure ({'; '.join(rerouted)})")
     return out
 

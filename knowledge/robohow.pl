@@ -171,30 +171,50 @@ primitive_action(Activity, Name, Action) :-
 
 %   the list, once per knowledge base (a table keeps answers, but not their order)
 :- table primitive_actions/2.
-primitive_actions(placed(T, P), Actions) :- !,
-    (   triple(P, rh:precededBy, Pre) -> primitive_actions(Pre, First) ; First = [] ),
-    primitive_actions(T, Main),
+primitive_actions(for(Activity, R), Actions) :- !, robot_actions(Activity, R, Actions).
+primitive_actions(Activity, Actions) :- robot_actions(Activity, none, Actions).
+
+%   the actions for robot R (none: no robot, no variants)
+robot_actions(placed(T, P), R, Actions) :- !,
+    (   triple(P, rh:precededBy, Pre0) -> realised(Pre0, R, Pre), robot_actions(Pre, R, First) ; First = [] ),
+    robot_actions(T, R, Main),
     append(First, Main, Actions).
-primitive_actions(Activity, Actions) :-
-    findall(Name-Action, primitive_action_(Activity, Name, Action), Actions).
+robot_actions(Activity, R, Actions) :-
+    findall(Name-Action, primitive_action_(Activity, R, Name, Action), Actions).
+
+%!  realised(+X, +Robot, -V) is det.
+%   What the robot does for the action or activity X: its variant for a capability the
+%   robot has (rh:hasVariant V, V rh:forCapability C: a legged platform walks where a
+%   wheeled one drives), else X itself.  With no robot (none), X.
+realised(X, R, V) :-
+    R \== none,
+    triple(X, rh:hasVariant, V), triple(V, rh:forCapability, C), has_capability(R, C), !.
+realised(X, _, X).
 
 %!  activity_task(+Activity, -Task) is det.
 %   The rules see a task under a placement as placed(Task, Placement): when the scene puts
 %   the object out of the robot's reach (rh:far), the placement's activity comes first (its
 %   rh:precededBy: go to the object).  Everything but the actions is the task's own.
+activity_task(for(A, _), T) :- !, activity_task(A, T).
 activity_task(placed(T, _), T) :- !.
 activity_task(T, T).
+
+%   the task's own activity (without what the placement put first), for the same robot
+own_activity(for(A, R), for(T, R)) :- !, activity_task(A, T).
+own_activity(A, T) :- activity_task(A, T).
 
 %!  activity(+TaskIRI, +PlacementName, -Activity) is det.
 activity(T, '', T) :- !.
 activity(T, near, T) :- !.
 activity(T, PN, placed(T, P)) :- iri(PN, P).
 
-primitive_action_(Activity, Name, Action) :-
-    ordered_action(Activity, A0),
+primitive_action_(Activity, R, Name, Action) :-
+    ordered_action(Activity, A00),
+    realised(A00, R, A0),
     program_name(A0, N0),
-    (   triple(A0, rh:performs, Sub)
-    ->  primitive_action_(Sub, N1, Action),
+    (   triple(A0, rh:performs, Sub0)
+    ->  realised(Sub0, R, Sub),
+        primitive_action_(Sub, R, N1, Action),
         atomic_list_concat([N0, '_', N1], Name)
     ;   Action = A0, Name = N0
     ).
@@ -233,7 +253,12 @@ with_options(Options, Goal) :-
     setup_call_cleanup(nb_setval(robohow_part, P), Goal, nb_setval(robohow_part, none)).
 
 option_activity(T, Options, Act) :-
-    (   memberchk(placement(PN), Options) -> activity(T, PN, Act) ; Act = T ).
+    (   memberchk(placement(PN), Options) -> activity(T, PN, Act0) ; Act0 = T ),
+    (   memberchk(robot(RN), Options), RN \== '' -> iri(RN, R), Act = for(Act0, R) ; Act = Act0 ).
+
+%   the activity as robot R does it
+for_robot(for(A, _), R, for(A, R)) :- !.
+for_robot(A, R, for(A, R)).
 
 %!  role_path(+X, +Role, -Path) is nondet.
 %   Path of used things from X to a primitive spec that binds Role (entering only what
@@ -390,7 +415,8 @@ platform_missing(R, [needs(C)|Why]) :-
 
 %!  feasible(+Task, +Object, +Robot, -Verdict) is det.
 %   Verdict = verdict(Feasible, PlatformChains, [action(Name, Missing), ...]).
-feasible(T, O, R, verdict(Feasible, Platform, Actions)) :-
+feasible(T0, O, R, verdict(Feasible, Platform, Actions)) :-
+    for_robot(T0, R, T),
     findall(C, platform_missing(R, C), Platform),
     findall(action(N, M), action_verdict(T, O, R, N, M), Actions),
     (   Platform == [], forall(member(action(_, M), Actions), M == [])
@@ -652,6 +678,22 @@ monitor_entry(Scene, M, Name-json([event=Ev, comparison=Cmp|Rest]), Exprs) :-
     optional_pairs(M, [lower, upper, value, tolerance], Bounds),
     append(Kind, Bounds, Rest).
 
+%!  monitor_target(+Monitor, +Action, +Next, +NSteps, +Steps, -State) is semidet.
+%   Where the monitor's event leads from the state of Action: the state of the action it
+%   rh:leadsTo (a branch, or a loop back: the first state of that action), else by its
+%   outcome: proceed (Next), fail, finish, or leave (the state after the last state of the
+%   activity that has Action: out of a loop that a skill's states form).
+monitor_target(X, _A, _Next, _NSteps, Steps, To) :-
+    triple(X, rh:leadsTo, B), !,
+    once(member(step(J, _, B), Steps)), format(atom(To), 'S.~d', [J]).
+monitor_target(X, A, _Next, NSteps, Steps, To) :-
+    triple(X, rh:outcome, rh:leave), !,
+    once(triple(K, rh:hasAction, A)),
+    aggregate_all(max(J), ( member(step(J, _, B), Steps), triple(K, rh:hasAction, B) ), Last),
+    (   Last < NSteps -> J1 is Last + 1, format(atom(To), 'S.~d', [J1]) ; To = success ).
+monitor_target(X, _A, Next, _NSteps, _Steps, To) :-
+    triple(X, rh:outcome, Out), outcome_target(Out, Next, To).
+
 outcome_target(Outcome, Next, To) :-
     rdf_global_id(rh:Local, Outcome), outcome_local(Local, Next, To).
 outcome_local(proceed, Next, Next).
@@ -676,14 +718,15 @@ spec_program(Act, O, Only, json([robohow=1, name=Name, description=Desc,
     ->  findall(N-A, primitive_action(Act, N, A), Steps), Name = TN,
         ( triple(T, rh:repeatUntil, Repeat) -> true ; Repeat = none ),
         % a repeated task loops over its own actions, not over what the placement put first
-        primitive_actions(Act, All), primitive_actions(T, Own), length(All, LA), length(Own, LO),
+        own_activity(Act, OwnAct),
+        primitive_actions(Act, All), primitive_actions(OwnAct, Own), length(All, LA), length(Own, LO),
         First is LA - LO + 1
     ;   primitive_action(Act, Only, A1), Steps = [Only-A1], Repeat = none, First = 1,
         atomic_list_concat([TN, '_', Only], Name)
     ),
     length(Steps, NSteps),
     findall(step(I, N, A), nth1(I, Steps, N-A), Indexed),
-    foldl(step_entries(Scene, NSteps, Repeat-First), Indexed,
+    foldl(step_entries(Scene, NSteps, Repeat-First, Indexed), Indexed,
           acc([], [], [], [], []), acc(ExprNodes, ConsL, MonsL, TasksL, StatesL)),
     list_to_set(ExprNodes, ExprSet),
     foldl(add_expression(Objects), ExprSet, []-[], ExprPairs-PrimPairs),
@@ -708,7 +751,7 @@ dedup_pairs([K-V|Ps], Seen, Out) :-
     ),
     dedup_pairs(Ps, [K-V|Seen], Rest).
 
-step_entries(Scene, NSteps, Repeat-First, step(I, TaskName, A),
+step_entries(Scene, NSteps, Repeat-First, Indexed, step(I, TaskName, A),
              acc(E0, C0, M0, T0, S0), acc(E, C, M, [TaskName=TaskJ|T0], [StateName=StateJ|S0])) :-
     triple(A, rh:hasTemplate, Tpl),
     findall(X, triple(Tpl, rh:hasConstraint, X), Cs0), sorted_by_order(Cs0, Cs),
@@ -728,15 +771,17 @@ step_entries(Scene, NSteps, Repeat-First, step(I, TaskName, A),
               ( Names \== [] -> true ; Lv == primary ) ),
             Levels),
     maplist(program_name, Ms, MonNames),  % the task raises its own monitors' events only
-    append(Levels, [monitors=MonNames], TaskFields), TaskJ = json(TaskFields),
+    % what a legged robot stands on in this state (the platform's balance follows it)
+    (   triple(Tpl, rh:supportPhase, Ph), lang_name(Ph, PhN), PhN \== double
+    ->  Support = [support=PhN] ; Support = [] ),
+    append([Levels, [monitors=MonNames], Support], TaskFields), TaskJ = json(TaskFields),
     % the state: next state on proceed, failure on fail, success on finish
     format(atom(StateName), 'S.~d', [I]),
     (   I < NSteps -> I1 is I + 1, format(atom(Next), 'S.~d', [I1])
     ;   Repeat \== none -> format(atom(Next), 'S.~d', [First])
     ;   Next = success ),
     findall(Ev=To,
-            ( member(X, Ms), lit(X, rh:event, Ev), triple(X, rh:outcome, Out),
-              outcome_target(Out, Next, To) ),
+            ( member(X, Ms), lit(X, rh:event, Ev), monitor_target(X, A, Next, NSteps, Indexed, To) ),
             Transitions),
     lit(A, rh:timeout, Timeout),
     (   lit(A, rh:helpRequest, H0)  % what to ask when the state fails, {object} named
@@ -813,6 +858,26 @@ platform_template(R, Tpl) :-
 platform_spec_json(RobotN, JSON) :-
     iri(RobotN, R),
     findall(T, platform_template(R, T), Ts0), sort(Ts0, Tpls),
+    exclude(phase_template, Tpls, Common),
+    fragment_pairs(Common, CommonPairs),
+    findall(PN, ( member(T, Tpls), triple(T, rh:supportPhase, P), lang_name(P, PN) ), PNs0), sort(PNs0, PNs),
+    findall(PN=json(Pairs),
+            ( member(PN, PNs),
+              findall(T, ( member(T, Tpls), triple(T, rh:supportPhase, P), lang_name(P, PN) ), PTs),
+              fragment_pairs(PTs, Pairs) ),
+            Supports),
+    findall(TN, ( member(Tpl, Tpls), name_of(Tpl, TN) ), TplNames),
+    append([[robot=RobotN, templates=TplNames], CommonPairs, [supports=json(Supports)]], All),
+    to_json(json(All), JSON).
+
+%   a template of one support phase (rh:supportPhase: what the legged robot stands on)
+phase_template(T) :- triple(T, rh:supportPhase, _).
+
+%!  fragment_pairs(+Templates, -Pairs) is det.
+%   The templates as a program fragment's fields (see platform_spec_json/2).
+fragment_pairs(Tpls, [primitives=json(Prims), expressions=json(Exprs), constraints=json(Cons),
+                      monitors=json(Mons), task_monitors=TaskMonitors, levels=json(Levels),
+                      failure_events=Events]) :-
     findall(C, ( member(Tpl, Tpls), triple(Tpl, rh:hasConstraint, C) ), Cs0), sorted_by_order(Cs0, Cs1),
     list_to_set(Cs1, Cs),
     findall(M, ( member(Tpl, Tpls), triple(Tpl, rh:hasMonitor, M) ), Ms0), sorted_by_order(Ms0, Ms1),
@@ -828,8 +893,4 @@ platform_spec_json(RobotN, JSON) :-
               findall(CN, ( member(X, Cs), triple(X, rh:level, LI), lang_name(LI, Lv), program_name(X, CN) ), Names) ),
             Levels),
     findall(Ev, ( member(M, Ms), lit(M, rh:event, Ev) ), Events),
-    maplist(program_name, Ms, TaskMonitors),
-    findall(TN, ( member(Tpl, Tpls), name_of(Tpl, TN) ), TplNames),
-    to_json(json([robot=RobotN, templates=TplNames, primitives=json(Prims), expressions=json(Exprs),
-                  constraints=json(Cons), monitors=json(Mons), task_monitors=TaskMonitors, levels=json(Levels),
-                  failure_events=Events]), JSON).
+    maplist(program_name, Ms, TaskMonitors).

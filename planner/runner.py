@@ -290,7 +290,7 @@ def simulate(program: Program, platform, models: Sequence, cfg: RunConfig, *, ki
 
     say = progress or (lambda msg: print(msg, file=sys.stderr, flush=True))
     try:
-        world = World(gui=cfg.gui)
+        world = World(gui=cfg.gui, time_step=1.0 / platform.physics_rate)
     except NoDisplayError as exc:
         raise RunError(str(exc)) from None
     try:

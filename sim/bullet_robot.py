@@ -465,6 +465,13 @@ class BulletRobot:
             out[key] = total
         return out
 
+    def link_contact_force(self, link: str) -> float:
+        """Sum of the contact normal forces [N] on the robot link ``link`` from anything but
+        the robot itself (the contact points of the last simulation step)."""
+        li = self.link_index[link]
+        return float(sum(c[9] for c in p.getContactPoints(bodyA=self.id, linkIndexA=li, physicsClientId=self._cid)
+                         if c[2] != self.id))
+
     def contact_force(self, body_id: int) -> float:
         """Sum of contact normal forces [N] between any robot link and ``body_id``."""
         return float(sum(c[9] for c in p.getContactPoints(bodyA=self.id, bodyB=int(body_id),

@@ -180,6 +180,7 @@ class PlatformModel:
     erd_robots: Optional[str] = None
     collision_free_links: Tuple[str, ...] = ()  # links that collide with nothing (safety volumes)
     camera: Optional[CameraModel] = None  # the camera perception renders (rh:cameraFrame)
+    physics_rate: float = 240.0  # [Hz] the physics steps of a run (rh:physicsRate)
 
     @property
     def base_dofs(self) -> Tuple[str, ...]:
@@ -357,13 +358,16 @@ class _PlatformReader(ModelReader):
         drive = self.text(iri, "jointDrive") or "velocity"
         if drive not in ("velocity", "position"):
             self.fail(f"rh:jointDrive is {drive!r}; use velocity or position")
+        rate = self.number(iri, "physicsRate", 240.0)
+        if not 60.0 <= rate <= 4800.0:
+            self.fail(f"rh:physicsRate is {rate:g} Hz; use 60-4800 Hz")
         return PlatformModel(
             name=self.name, urdf=os.path.realpath(path), base_link=base_link, base_kind=base_kind,
             controlled_joints=controlled, mimic=_ro(mimic), home=_ro(home), frames=_ro(frames),
             gripper=gripper, joint_force_limits=_ro(forces), joint_velocity_limits=_ro(velocity),
             velocity_scale=self.number(iri, "velocityScale", 0.5), reach=reach,
             control_defaults=_ro(defaults), joint_drive=drive, feet=tuple(feet), drive_force=drive_force,
-            erd_robots=robots, collision_free_links=free, camera=camera)
+            erd_robots=robots, collision_free_links=free, camera=camera, physics_rate=rate)
 
     def pairs(self, node, prop: str, urdf: Urdf) -> dict[str, float]:
         text = self.text(node, prop) or ""

@@ -158,10 +158,18 @@ class Scene:
         """``robot/grip_force``: the smaller of the two finger pads' normal forces on anything
         but the robot (pad pressure sensing: positive only when both fingers press);
         ``robot/base_tilt``: the angle of the base's z axis from the vertical [rad];
-        ``robot/base_height``: the base origin's height [m]."""
+        ``robot/base_height``: the base origin's height [m];
+        ``robot/<sole>_force`` for every sole frame with a footprint (``robot/left_sole_force``):
+        the normal force on that foot's contact box from the floor (or anything else but the
+        robot) [N], what ankle force-torque or foot pressure sensors measure."""
         r = self.robot
         P, R, _ = r.base_state()
         out = base_signals(P, R)
+        d = r.description
+        foot_links = {f.link for f in d.feet}
+        for alias, frame in d.frames.items():
+            if frame.parent_link in foot_links:
+                out[f"robot/{alias}_force"] = r.link_contact_force(frame.parent_link)
         if r.description.gripper is not None:
             pads = r.finger_contacts(None)
             out["robot/grip_force"] = min(pads["finger_left"], pads["finger_right"])
