@@ -270,7 +270,25 @@ class _KinematicTruth(SceneTruth):
         values = {**self.scene.object_values(), **base_signals(*self.kin.base_pose())}
         if self.scene.robot.description.gripper is not None:
             values["robot/grip_force"] = self.grasp.grip_force
+        values.update(self.sole_forces())
         self._values = values
+
+    def sole_forces(self) -> dict:
+        """``robot/<sole>_force`` of every sole with a footprint, as the kinematic model
+        stands: the robot's weight shared by the soles within 1 mm of the floor (or below
+        it: a perfect robot lowers its foot through the floor), 0 N for a sole above it."""
+        d = self.scene.robot.description
+        foot_links = {f.link for f in d.feet}
+        soles = [a for a, fr in d.frames.items() if fr.parent_link in foot_links]
+        if not soles:
+            return {}
+        if not hasattr(self, "_weight"):
+            import pinocchio as pin
+
+            self._weight = float(pin.computeTotalMass(self.kin.model)) * 9.81
+        down = {a: self.kin.frame_state(f"robot/{a}").position[2] <= 1e-3 for a in soles}
+        n = sum(down.values())
+        return {f"robot/{a}_force": (self._weight / n if down[a] else 0.0) for a in soles}
 
 
 class _Loop:
