@@ -267,6 +267,8 @@ def build_parser() -> argparse.ArgumentParser:
     f.set_defaults(func=kb_cli.cmd_feasible)
 
     a = sub.add_parser("actions", parents=[kb_opt, task_opt], help="the ordered actions of a task for an object")
+    a.add_argument("--robot", default=None,
+                   help="the actions as this robot does them (its capabilities' variants: a legged robot walks)")
     a.add_argument("--json", action="store_true", help="JSON output")
     a.set_defaults(func=kb_cli.cmd_actions)
 

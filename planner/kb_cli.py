@@ -292,9 +292,10 @@ def cmd_actions(args) -> int:
     from ontology.kb import KnowledgeBaseError
 
     reasoner = open_reasoner(args)
-    _names(reasoner, args, robot=False)
+    _names(reasoner, args, robot=getattr(args, "robot", None) is not None)
     try:
-        data = reasoner.actions(args.task, obj=args.object, placement=args.placement, part=args.part)
+        data = reasoner.actions(args.task, obj=args.object, placement=args.placement, part=args.part,
+                                robot=getattr(args, "robot", None))
     except KnowledgeBaseError as exc:
         raise CommandError(str(exc)) from None
     if args.json:

@@ -105,9 +105,34 @@ class Recorder(Protocol):
 
 def budget_of(program: Program, cfg: RunConfig) -> float:
     """The run's simulated-time budget [s]: ``cfg.max_sim_time``, else the sum of the state
-    timeouts + 1 s; at most :data:`MAX_SIM_TIME`."""
-    budget = cfg.max_sim_time or sum(s.timeout for s in program.states.values()) + 1.0
+    timeouts + 1 s, or for a program whose states loop (a walk's step cycles: no state count
+    bounds it) :data:`MAX_SIM_TIME`; at most :data:`MAX_SIM_TIME`."""
+    if cfg.max_sim_time:
+        budget = cfg.max_sim_time
+    elif loops(program):
+        budget = MAX_SIM_TIME
+    else:
+        budget = sum(s.timeout for s in program.states.values()) + 1.0
     return min(float(budget), MAX_SIM_TIME)
+
+
+def loops(program: Program) -> bool:
+    """Whether some state of ``program`` can be entered again (its transitions have a cycle)."""
+    done: set = set()
+    path: set = set()
+
+    def visit(name: str) -> bool:
+        if name in path:
+            return True
+        if name in done or name not in program.states:
+            return False
+        path.add(name)
+        found = any(visit(t) for t in program.states[name].transitions.values())
+        path.discard(name)
+        done.add(name)
+        return found
+
+    return any(visit(n) for n in program.states)
 
 
 def make_kinematics(platform, base_position, base_yaw: float) -> RobotKinematics:

@@ -199,3 +199,23 @@ def test_talos_walks_two_steps_forward_standing_free(kb, reasoner):
     heights = np.array([row[3][2] for row in rows])
     assert tilts.max() < math.radians(2.0)
     assert heights.min() > 0.95
+
+
+@pytest.mark.sweep  # hours of wall time on the 2-core machine (960 Hz physics, slow steps): make test-sweep
+def test_talos_operates_the_printer_walking(tmp_path, capsys):
+    """The whole printer task on TALOS: it turns by steps until it sees the printer, walks to
+    it on the estimate, looks, opens the tray, lifts the cover and presses the button,
+    standing free the whole time; judged by the printer's state in the physics."""
+    import json
+
+    from planner.cli import main
+
+    out = tmp_path / "run"
+    code = main(["run", "operate_printer", "--robot", "talos", "--seed", "1", "--max-time", "1800",
+                 "--out", str(out), "--quiet"])
+    stdout = capsys.readouterr().out
+    s = json.loads((out / "summary.json").read_text())
+    events = [t["event"] for t in s["transitions"]]
+    assert "fell" not in events and "fell_down" not in events, stdout
+    assert "found" in events and "walked_there" in events, stdout
+    assert code == 0 and s["world"]["met"] is True, stdout
