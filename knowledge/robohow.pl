@@ -682,10 +682,13 @@ monitor_entry(Scene, M, Name-json([event=Ev, comparison=Cmp|Rest]), Exprs) :-
 %   Where the monitor's event leads from the state of Action: the state of the action it
 %   rh:leadsTo (a branch, or a loop back: the first state of that action), else by its
 %   outcome: proceed (Next), fail, finish, or leave (the state after the last state of the
-%   activity that has Action: out of a loop that a skill's states form).
-monitor_target(X, _A, _Next, _NSteps, Steps, To) :-
+%   activity that has Action: out of a loop that a skill's states form).  A program of one
+%   action alone has no state to lead to: there rh:leadsTo is as proceed.
+monitor_target(X, _A, Next, _NSteps, Steps, To) :-
     triple(X, rh:leadsTo, B), !,
-    once(member(step(J, _, B), Steps)), format(atom(To), 'S.~d', [J]).
+    (   once(member(step(J, _, B), Steps)) -> format(atom(To), 'S.~d', [J])
+    ;   To = Next  % the program of one action alone (spec --action): as proceed
+    ).
 monitor_target(X, A, _Next, NSteps, Steps, To) :-
     triple(X, rh:outcome, rh:leave), !,
     once(triple(K, rh:hasAction, A)),
