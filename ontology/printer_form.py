@@ -49,7 +49,7 @@ from pathlib import Path
 from typing import Optional
 
 from .furniture import HALF_PI, ZERO, _n, _text, file_header
-from .short_form import ShortFormError, _brief, _number, _unknown
+from .short_form import ShortFormError, _brief, _number, _strings, _unknown
 
 __all__ = ["is_printer_form", "read_printer_form", "printer_entry", "PRINTER_TOP_KEYS",
            "MAX_TEXTURE_BYTES", "MAX_TEXTURE_PX", "TEXTURE_WIDTH_PX", "texture_problem"]
@@ -60,7 +60,6 @@ MIN_TEXTURE_PX = 64
 TEXTURE_WIDTH_PX = 1024  #: the stored front texture's width [px]
 ASPECT_TOLERANCE = 0.03  #: relative difference allowed between the image's and the front's aspect
 
-_OBJECT_NAME = re.compile(r"[a-z][a-z0-9_]*\Z")
 _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 _CLASS_NAME = re.compile(r"[A-Z][A-Za-z0-9]*\Z")
 
@@ -154,21 +153,9 @@ def read_printer_form(data: dict) -> dict:
     for key in data:
         if not isinstance(key, str) or key not in PRINTER_TOP_KEYS:
             errors.append(_unknown(key if isinstance(key, str) else _brief(key), PRINTER_TOP_KEYS))
-    strings = {}
-    for key, required in (("object", True), ("class", False), ("label", False), ("description", False),
-                          ("scene_name", False)):
-        if key not in data:
-            if required:
-                errors.append(f"{key}: missing")
-            continue
-        value = data[key]
-        if not isinstance(value, str) or not value.strip():
-            errors.append(f"{key}: must be a non-empty string, not {_brief(value)}")
-            continue
-        strings[key] = value.strip()
+    strings = _strings(data, {"object": True, "class": False, "label": False, "description": False,
+                              "scene_name": False}, errors)
     name = strings.get("object")
-    if name is not None and not _OBJECT_NAME.match(name):
-        errors.append(f"object: {_brief(name)} is not a lower-case name (a-z, 0-9, _; starting with a letter)")
     cls = strings.get("class", "Printer")
     cls = cls[3:] if cls.startswith("rh:") else cls
     if not _CLASS_NAME.match(cls):

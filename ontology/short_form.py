@@ -45,6 +45,26 @@ def _brief(value) -> str:
     return brief(value)
 
 
+def _strings(data: dict, keys: dict, errors: list) -> dict:
+    """The text fields ``keys`` (name -> required) of ``data``, stripped; a missing required
+    one, an empty or non-text value and an ``object`` that is no lower-case name are errors."""
+    strings = {}
+    for key, required in keys.items():
+        if key not in data:
+            if required:
+                errors.append(f"{key}: missing")
+            continue
+        value = data[key]
+        if not isinstance(value, str) or not value.strip():
+            errors.append(f"{key}: must be a non-empty string, not {_brief(value)}")
+            continue
+        strings[key] = value.strip()
+    name = strings.get("object")
+    if name is not None and not _OBJECT_NAME.match(name):
+        errors.append(f"object: {_brief(name)} is not a lower-case name (a-z, 0-9, _; starting with a letter)")
+    return strings
+
+
 def _unknown(key: str, known, prefix: str = "") -> str:
     known = [k.rstrip("?") for k in known]
     close = difflib.get_close_matches(key[len(prefix):], known, n=1)
@@ -141,20 +161,7 @@ def read_short_form(data: dict) -> tuple[str, dict]:
     for key in data:
         if not isinstance(key, str) or key not in TOP_KEYS:
             errors.append(_unknown(key if isinstance(key, str) else _brief(key), TOP_KEYS))
-    strings = {}
-    for key, required in STRINGS.items():
-        if key not in data:
-            if required:
-                errors.append(f"{key}: missing")
-            continue
-        value = data[key]
-        if not isinstance(value, str) or not value.strip():
-            errors.append(f"{key}: must be a non-empty string, not {_brief(value)}")
-            continue
-        strings[key] = value.strip()
-    name = strings.get("object")
-    if name is not None and not _OBJECT_NAME.match(name):
-        errors.append(f"object: {_brief(name)} is not a lower-case name (a-z, 0-9, _; starting with a letter)")
+    strings = _strings(data, STRINGS, errors)
     body = _section(data, "body", BODY_KEYS, errors)
     support = _number("support_height", data["support_height"], True, errors) if "support_height" in data else ZERO
     forms = [k for k in ("drawer", "drawers", "door") if k in data]
