@@ -162,6 +162,7 @@ def read_short_form(data: dict) -> tuple[str, dict]:
         if not isinstance(key, str) or key not in TOP_KEYS:
             errors.append(_unknown(key if isinstance(key, str) else _brief(key), TOP_KEYS))
     strings = _strings(data, STRINGS, errors)
+    name = strings.get("object")
     body = _section(data, "body", BODY_KEYS, errors)
     support = _number("support_height", data["support_height"], True, errors) if "support_height" in data else ZERO
     forms = [k for k in ("drawer", "drawers", "door") if k in data]
