@@ -325,7 +325,9 @@ def map_sources(program: Program, scene, task_objects: Sequence[str],
     :class:`NearestObstacles` for ``obstacles/nearest_<k>`` frames, with as many faces as
     the program names (the objects the task acts on are not obstacles), around the base's
     corners (``frame_position(alias)``: robot/base_corner_1 to _4, else robot/base)."""
-    wanted = {prim.object_frame for prim in program.primitives.values()
+    inline = [ref for expr in program.expressions.values() for ref in (getattr(expr, "p1", None), getattr(expr, "p2", None))
+              if ref is not None and not isinstance(ref, str)]
+    wanted = {prim.object_frame for prim in [*program.primitives.values(), *inline]
               if prim.object_frame.startswith(OBSTACLE_FRAME_PREFIX)}
     if not wanted:
         return []
