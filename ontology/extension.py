@@ -411,19 +411,22 @@ def add_file(path: PathLike, *, layer_dir: Optional[PathLike] = None,
     if problem:
         raise ExtensionError([problem], source=str(source))
     text, graph, assets = _to_turtle(source)
-    with tempfile.TemporaryDirectory(prefix="robohow-assets-") as staging:
+    # a file without assets stages nothing: a SIGKILLed add can leave no temporary folder
+    with (tempfile.TemporaryDirectory(prefix="robohow-assets-") if assets else contextlib.nullcontext()) as where:
         # the assets wait outside the layer while the file is checked (the simulation's check
         # finds them there: ontology.assets.staged_assets); nothing is in the layer yet
-        _write_assets(Path(staging), assets)
+        staging = Path(where) if where is not None else None
+        if staging is not None:
+            _write_assets(staging, assets)
         # checked first without the lock (a rejected file does not even create the layer),
         # then, if the layer changed meanwhile, again under it: the checks see what is written
         seen = _layer_state(layer)
         result = _checked(source, text, graph, layer, cache_dir=cache_dir, check=check, assets=assets,
-                          staging=Path(staging))
+                          staging=staging)
         with layer_lock(layer):
             if _layer_state(layer) != seen:
                 result = _checked(source, text, graph, layer, cache_dir=cache_dir, check=check, assets=assets,
-                                  staging=Path(staging))
+                                  staging=staging)
             from .shipped_facts import record_verdict
 
             record_verdict(result.kb)  # the layer's next load need not compare again

@@ -3,6 +3,8 @@ printed as they come, at most ``--limit`` of them, for at most ``--timeout`` sec
 """
 from __future__ import annotations
 
+from contextlib import contextmanager
+
 import json
 
 from planner.console import EXIT_FAILED, EXIT_OK, CommandError, interruptible
@@ -65,11 +67,12 @@ def cmd_kb_query(args) -> int:
                     break
                 if args.json:
                     item = dict(zip(header, map(value, row))) if header else [value(v) for v in row]
-                    print(("\n  " if printed == 0 else ",\n  ") + json.dumps(item, ensure_ascii=False),
-                          end="", flush=True)
+                    line, end = ("\n  " if printed == 0 else ",\n  ") + json.dumps(item, ensure_ascii=False), ""
                 else:
-                    print("\t".join(text(v) for v in row), flush=True)
-                printed += 1
+                    line, end = "\t".join(text(v) for v in row), "\n"
+                with limit.holding():  # a row printed is a row counted: the alarm waits for both
+                    print(line, end=end, flush=True)
+                    printed += 1
                 limit.check()
     except KnowledgeBaseError as exc:
         _close_json(args, printed)
@@ -101,6 +104,18 @@ class _time_limit:
         self.seconds = seconds
         self.deadline = time.monotonic() + seconds
         self.previous = None
+        self._held, self._expired = False, False
+
+    @contextmanager
+    def holding(self):
+        """The alarm, if it rings meanwhile, takes effect at the end of the block."""
+        self._held = True
+        try:
+            yield
+        finally:
+            self._held = False
+        if self._expired:
+            raise QueryTimeout()
 
     def check(self) -> None:
         import time
@@ -114,6 +129,9 @@ class _time_limit:
 
         if threading.current_thread() is threading.main_thread():
             def expire(signum, frame):
+                if self._held:
+                    self._expired = True
+                    return
                 raise QueryTimeout()
 
             self.previous = signal.signal(signal.SIGALRM, expire)
