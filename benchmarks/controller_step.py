@@ -44,6 +44,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+from report_output import finish  # noqa: E402  (benchmarks/, the script's own folder)
 
 import example_robot_data as erd  # noqa: E402
 import pinocchio as pin  # noqa: E402
@@ -510,14 +511,7 @@ def main(argv=None) -> int:
         print(f"[bench] {name} ...", file=sys.stderr, flush=True)
         report[name] = fn()
     report["targets"] = _targets(report)
-    report["load_average_1min_at_end"] = round(os.getloadavg()[0], 2)
-    report["wall_s"] = round(time.perf_counter() - t0, 1)
-    if args.json:
-        print(json.dumps(report, indent=2))
-    else:
-        for k, v in report.items():
-            print(f"{k}: {v}")
-    return 0
+    return finish(report, t0, as_json=args.json)
 
 
 if __name__ == "__main__":

@@ -48,6 +48,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+from report_output import finish  # noqa: E402  (benchmarks/, the script's own folder)
 
 from sim.world import World, quiet_stdout  # noqa: E402
 
@@ -349,14 +350,7 @@ def main(argv=None) -> int:
     report["targets"] = {"recognition_640x480_p50_ms": {"target": f"<= {TARGET_640_P50_MS:g}", "measured": p50,
                                                          "met": p50 <= TARGET_640_P50_MS,
                                                          "measured_over_sift_640x480": round(p50 / sift, 2)}}
-    report["load_average_1min_at_end"] = round(os.getloadavg()[0], 2)
-    report["wall_s"] = round(time.perf_counter() - t_start, 1)
-    if args.json:
-        print(json.dumps(report, indent=2))
-    else:
-        for k, v in report.items():
-            print(f"{k}: {v}")
-    return 0
+    return finish(report, t_start, as_json=args.json)
 
 
 if __name__ == "__main__":
