@@ -125,23 +125,40 @@ class NearestObstacles:
             raise ValueError(f"reach must be positive, got {reach!r}")
         self.faces, self._outline, self.count, self.reach = list(faces), outline, int(count), float(reach)
         self._frames: dict = {}
+        # the faces as arrays: one update ranks them all at once (it runs every control step;
+        # face by face it cost 1.5 ms with 28 faces, five times the controller's step)
+        self._centres = np.array([f.centre for f in self.faces], float).reshape(-1, 2)
+        self._normals = np.array([f.normal for f in self.faces], float).reshape(-1, 2)
+        self._tangents = np.column_stack((-self._normals[:, 1], self._normals[:, 0]))
+        self._half = np.array([f.half_length for f in self.faces], float)
+        self._poses = []  # each face's frame: origin on the floor, x its normal, z up
+        for c, n2 in zip(self._centres, self._normals):
+            n = np.array([n2[0], n2[1], 0.0])
+            pose = (np.array([c[0], c[1], 0.0]), np.column_stack((n, np.cross([0.0, 0.0, 1.0], n), [0.0, 0.0, 1.0])))
+            for a in pose:
+                a.flags.writeable = False  # handed out at every update, never copied
+            self._poses.append(pose)
+
+    def _distances(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(signed distance to each face's plane, distance to each face's segment), (P, F):
+        :meth:`sim.scene.ObstacleFace.signed_distance` and ``distance`` for every pair."""
+        d = points[:, None, :] - self._centres[None, :, :]
+        signed = np.einsum("pfi,fi->pf", d, self._normals)
+        excess = np.maximum(np.abs(np.einsum("pfi,fi->pf", d, self._tangents)) - self._half, 0.0)
+        return signed, np.hypot(signed, excess)
 
     def update(self, t: float) -> None:
         corners = np.atleast_2d(np.asarray(self._outline(), float))[:, :2]
-        centre = corners.mean(axis=0)
-        ranked = sorted((f for f in self.faces
-                         if min(f.signed_distance(c) for c in corners) > -self.TOLERANCE
-                         and min(f.distance(c) for c in corners) <= self.reach),
-                        key=lambda f: f.distance(centre))
+        ranked: list = []
+        if self.faces:
+            signed, near = self._distances(corners)
+            candidate = (signed.min(axis=0) > -self.TOLERANCE) & (near.min(axis=0) <= self.reach)
+            from_centre = self._distances(corners.mean(axis=0, keepdims=True))[1][0]
+            index = np.flatnonzero(candidate)
+            ranked = list(index[np.argsort(from_centre[index], kind="stable")])
         frames = {}
         for i in range(self.count):
-            if i < len(ranked):
-                f = ranked[i]
-                n = np.array([f.normal[0], f.normal[1], 0.0])
-                R = np.column_stack((n, np.cross([0.0, 0.0, 1.0], n), [0.0, 0.0, 1.0]))
-                frames[f"{OBSTACLE_FRAME_PREFIX}{i + 1}"] = (np.array([f.centre[0], f.centre[1], 0.0]), R)
-            else:
-                frames[f"{OBSTACLE_FRAME_PREFIX}{i + 1}"] = self.FAR
+            frames[f"{OBSTACLE_FRAME_PREFIX}{i + 1}"] = self._poses[ranked[i]] if i < len(ranked) else self.FAR
         self._frames = frames
 
     def values(self) -> Mapping[str, float]:
