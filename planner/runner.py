@@ -204,8 +204,16 @@ def run_loop(program: Program, platform, scene, sensing: Sensing, recorders: Seq
     wall0 = time.perf_counter()
     world, robot = scene.world, scene.robot
     kin = kinematics_of(platform, robot)
-    physics_per_control = max(1, round(1.0 / (cfg.control_rate * world.time_step)))
-    dt = physics_per_control * world.time_step
+    dt = 1.0 / cfg.control_rate
+
+    def physics_steps(task: str) -> int:
+        """Set the world's time step for ``task`` (its support's physics rate, rounded to a
+        whole number of physics steps per control step); the number of steps."""
+        rate = platform.physics_rate_for(program.tasks[task].support)
+        n = max(1, round(rate * dt))
+        world.set_time_step(dt / n)
+        return n
+
     # Force measurement: the wrench that contacts apply to the hand (everything beyond the
     # wrist sensor joint), low-pass filtered, stands for the platform's own force sensing,
     # already compensated for the hand's weight.  Estimating it from PyBullet's velocity
@@ -230,6 +238,7 @@ def run_loop(program: Program, platform, scene, sensing: Sensing, recorders: Seq
     t = 0.0
     controller.new_step(np.zeros(kin.n))
     controller.start_task(machine.task, t)
+    physics_per_control = physics_steps(machine.task)
     for rec in recorders:
         rec.start(controller, program, dict(published, state_time=0.0))
     say(f"[{t:6.2f}s] start in {machine.state} (task {machine.task}) on {platform.name}, seed {scene.seed}")
@@ -254,6 +263,7 @@ def run_loop(program: Program, platform, scene, sensing: Sensing, recorders: Seq
                 say(f"[{t:6.2f}s] {tr.source} -> {tr.target} on '{tr.event}'")
                 if not machine.finished:
                     controller.start_task(machine.task, t)
+                    physics_per_control = physics_steps(machine.task)
                     external["state_time"] = 0.0
                     result = controller.step(t, dt, external=external)
             if result.fault:

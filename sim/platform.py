@@ -181,6 +181,14 @@ class PlatformModel:
     collision_free_links: Tuple[str, ...] = ()  # links that collide with nothing (safety volumes)
     camera: Optional[CameraModel] = None  # the camera perception renders (rh:cameraFrame)
     physics_rate: float = 240.0  # [Hz] the physics steps of a run (rh:physicsRate)
+    single_support_physics_rate: Optional[float] = None  # [Hz] on one sole (rh:singleSupportPhysicsRate)
+
+    def physics_rate_for(self, support: str) -> float:
+        """The physics rate [Hz] while the robot stands on ``support`` (a task's field:
+        ``double``, ``left``, ``right``): the single-support rate on one sole, if any."""
+        if support != "double" and self.single_support_physics_rate:
+            return self.single_support_physics_rate
+        return self.physics_rate
 
     @property
     def base_dofs(self) -> Tuple[str, ...]:
@@ -367,15 +375,18 @@ class _PlatformReader(ModelReader):
         if drive not in ("velocity", "position"):
             self.fail(f"rh:jointDrive is {drive!r}; use velocity or position")
         rate = self.number(iri, "physicsRate", 240.0)
-        if not 60.0 <= rate <= 4800.0:
-            self.fail(f"rh:physicsRate is {rate:g} Hz; use 60-4800 Hz")
+        single = self.number(iri, "singleSupportPhysicsRate", rate)
+        for prop, value in (("physicsRate", rate), ("singleSupportPhysicsRate", single)):
+            if not 60.0 <= value <= 4800.0:
+                self.fail(f"rh:{prop} is {value:g} Hz; use 60-4800 Hz")
         return PlatformModel(
             name=self.name, urdf=os.path.realpath(path), base_link=base_link, base_kind=base_kind,
             controlled_joints=controlled, mimic=_ro(mimic), home=_ro(home), frames=_ro(frames),
             gripper=gripper, joint_force_limits=_ro(forces), joint_velocity_limits=_ro(velocity),
             velocity_scale=self.number(iri, "velocityScale", 0.5), reach=reach,
             control_defaults=_ro(defaults), joint_drive=drive, feet=tuple(feet), drive_force=drive_force,
-            erd_robots=robots, collision_free_links=free, camera=camera, physics_rate=rate)
+            erd_robots=robots, collision_free_links=free, camera=camera, physics_rate=rate,
+            single_support_physics_rate=single)
 
     def pairs(self, node, prop: str, urdf: Urdf) -> dict[str, float]:
         text = self.text(node, prop) or ""

@@ -133,6 +133,8 @@ class World:
         self._load_flags = 0 if visual_shapes else p.URDF_IGNORE_VISUAL_SHAPES
         self.time_step = float(time_step)
         self._steps = 0
+        self._time = 0.0  # [s] simulated before the last change of time step
+        self._steps_at_change = 0
         self._pre_step: list = []
         cid = self.client
         p.resetSimulation(physicsClientId=cid)
@@ -163,10 +165,21 @@ class World:
         external forces after each step)."""
         self._pre_step.append(hook)
 
+    def set_time_step(self, time_step: float) -> None:
+        """Step the physics by ``time_step`` [s] from now on (a legged robot on one sole
+        needs finer steps than on both); :attr:`time` keeps counting."""
+        time_step = float(time_step)
+        if time_step == self.time_step:
+            return
+        self._time = self.time
+        self._steps_at_change = self._steps
+        self.time_step = time_step
+        p.setTimeStep(time_step, physicsClientId=self.client)
+
     @property
     def time(self) -> float:
-        """Simulated time [s] since the world was created (steps x time_step)."""
-        return self._steps * self.time_step
+        """Simulated time [s] since the world was created (the steps times their time step)."""
+        return self._time + (self._steps - self._steps_at_change) * self.time_step
 
     @property
     def steps(self) -> int:

@@ -20,6 +20,7 @@ from ontology.kb import KnowledgeBase
 from planner.runner import RunConfig, simulate
 from sim.platform import PlatformModel
 from sim.scene import kind_for
+from sim.world import World
 
 QUIET = lambda m: None  # noqa: E731
 
@@ -102,9 +103,21 @@ def test_a_support_phase_the_platform_lacks_is_refused(reasoner):
                                                           if k != "left"}})
 
 
-def test_the_physics_rate_is_the_platforms(kb):
-    assert PlatformModel.from_kb(kb, "talos").physics_rate == 960.0
-    assert PlatformModel.from_kb(kb, "pr2").physics_rate == 240.0
+def test_the_physics_rate_is_the_platforms_and_finer_on_one_sole(kb):
+    talos, pr2 = PlatformModel.from_kb(kb, "talos"), PlatformModel.from_kb(kb, "pr2")
+    assert [talos.physics_rate_for(s) for s in ("double", "left", "right")] == [240.0, 960.0, 960.0]
+    assert pr2.physics_rate_for("left") == pr2.physics_rate == 240.0
+
+
+def test_the_world_keeps_its_time_across_a_change_of_time_step():
+    world = World(time_step=1.0 / 240.0)
+    try:
+        world.step(24)
+        world.set_time_step(1.0 / 960.0)
+        world.step(96)
+        assert world.time == pytest.approx(0.2) and world.steps == 120
+    finally:
+        world.close()
 
 
 def _forward_cycle(program: dict) -> dict:
