@@ -230,7 +230,26 @@ part_feature(O, F) :-
 %   Goal with the query's part selected (Options: part(Name)).
 with_options(Options, Goal) :-
     (   memberchk(part(PN), Options), PN \== '' -> iri(PN, P) ; P = none ),
-    setup_call_cleanup(nb_setval(robohow_part, P), Goal, nb_setval(robohow_part, none)).
+    (   memberchk(robot(RN), Options), RN \== '' -> iri(RN, R) ; R = none ),
+    setup_call_cleanup(( nb_setval(robohow_part, P), nb_setval(robohow_robot, R) ), Goal,
+                       ( nb_setval(robohow_part, none), nb_setval(robohow_robot, none) )).
+
+%!  action_template(+Action, -Template) is det.
+%   The action's template, or on the query's robot (with_options/2, robot(Name)) a template
+%   that replaces it (rh:replacesTemplate) and whose robot frames the robot all defines: a
+%   hand with a frame of its own for how it meets a lid (robot/lift).  Without a robot, or
+%   on one without those frames, the action's own template.
+action_template(A, Tpl) :-
+    triple(A, rh:hasTemplate, Own),
+    (   nb_current(robohow_robot, R), R \== none,
+        triple(V, rh:replacesTemplate, Own), robot_defines_frames(R, V)
+    ->  Tpl = V
+    ;   Tpl = Own
+    ).
+
+robot_defines_frames(R, Tpl) :-
+    forall(( triple(Tpl, rh:requiresRole, Role), triple(Role, rdf:type, rh:'RobotFrameRole') ),
+           ( triple(R, rh:hasFrame, F), triple(F, rh:aliasOf, Role) )).
 
 option_activity(T, Options, Act) :-
     (   memberchk(placement(PN), Options) -> activity(T, PN, Act) ; Act = T ).
@@ -715,7 +734,7 @@ template_part(Tpl, Part) :- triple(Tpl, rh:includesTemplate, Part).
 
 step_entries(Scene, NSteps, Repeat-First, step(I, TaskName, A),
              acc(E0, C0, M0, T0, S0), acc(E, C, M, [TaskName=TaskJ|T0], [StateName=StateJ|S0])) :-
-    triple(A, rh:hasTemplate, Tpl),
+    action_template(A, Tpl),
     findall(X, ( template_part(Tpl, T), triple(T, rh:hasConstraint, X) ), Cs0), sorted_by_order(Cs0, Cs),
     findall(X, triple(Tpl, rh:hasMonitor, X), Ms0), sorted_by_order(Ms0, Ms1),
     ( Repeat \== none, I =:= First -> append(Ms1, [Repeat], Ms) ; Ms = Ms1 ),

@@ -237,6 +237,20 @@ def test_emitted_specs_validate(reasoner, task, obj, robot):
         assert program.monitors["circular"].variable == "dough/circularity"
 
 
+def test_a_platform_frame_replaces_a_template(reasoner):
+    """tpl_reach_lip_under replaces tpl_reach_lip on a platform that defines robot/lift
+    (tiago's Hey5: palm up, the fingers in under the lip); pr2 has none and reaches with
+    its tool's approach."""
+    tiago = reasoner.spec("operate_printer", robot="tiago")["tasks"]["open_upper_cover_reach_lip"]
+    pr2 = reasoner.spec("operate_printer", robot="pr2")["tasks"]["open_upper_cover_reach_lip"]
+    assert tiago["auxiliary"][:2] == ["lift_point_in", "lift_side_up"] and "point_in" not in tiago["auxiliary"]
+    assert pr2["auxiliary"][0] == "point_in" and "lift_side_up" not in pr2["auxiliary"]
+    assert tiago["primary"] == pr2["primary"] and tiago["monitors"] == pr2["monitors"]
+    prims = reasoner.spec("operate_printer", robot="tiago")["primitives"]
+    assert prims["lift_side"]["object_frame"] == "robot/lift"
+    assert "robot/lift" not in json.dumps(reasoner.spec("operate_printer", robot="pr2"))
+
+
 def test_spec_refuses_an_infeasible_pair(reasoner):
     with pytest.raises(InfeasibleTaskError) as exc:
         reasoner.spec("roll_dough", robot="pr2")
