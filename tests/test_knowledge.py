@@ -245,7 +245,8 @@ def test_a_platform_frame_replaces_a_template(reasoner):
     pr2 = reasoner.spec("operate_printer", robot="pr2")["tasks"]["open_upper_cover_reach_lip"]
     assert tiago["auxiliary"][:2] == ["lift_point_in", "lift_side_up"] and "point_in" not in tiago["auxiliary"]
     assert pr2["auxiliary"][0] == "point_in" and "lift_side_up" not in pr2["auxiliary"]
-    assert tiago["primary"] == pr2["primary"] and tiago["monitors"] == pr2["monitors"]
+    assert tiago["primary"][0] == "reach_under_x" and pr2["primary"][0] == "reach_lip_x"
+    assert tiago["monitors"] == ["lid_open", "under_lip"] and pr2["monitors"] == ["at_lip", "lid_open"]
     prims = reasoner.spec("operate_printer", robot="tiago")["primitives"]
     assert prims["lift_side"]["object_frame"] == "robot/lift"
     assert "robot/lift" not in json.dumps(reasoner.spec("operate_printer", robot="pr2"))
