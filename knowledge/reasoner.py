@@ -388,7 +388,6 @@ class Reasoner:
             names = [a["name"] for a in self.actions(task, obj=obj or None, placement=placement, part=part,
                                                      robot=robot)["actions"]]
             self._check(action, set(names), f"action of {task}")
-        options = options[:-1] + f", robot({_atom(robot)})]"  # a template a platform's frames replace
         program = self._json(f"robohow:spec_json({_atom(task)}, {_atom(obj)}, {_atom(action or '')}, "
                              f"{options}, J)")
         return self.with_platform(program, robot=robot)
