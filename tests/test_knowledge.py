@@ -546,7 +546,7 @@ def test_talos_spec_is_pandas_plus_exactly_its_balance(reasoner):
                "pelvis_vertical_speed_limit", "pelvis_roll_rate_limit", "pelvis_pitch_rate_limit",
                "pelvis_yaw_rate_limit"} | {f"hold_{side}_sole_{what}" for side in ("left", "right")
                                            for what in ("along_x", "along_y", "along_z", "x_vs_up", "y_vs_up", "x_vs_y")}
-    auxiliary = {"centre_com_x", "centre_com_y", "pelvis_upright_x", "pelvis_upright_y"}
+    auxiliary = {"centre_com_x", "centre_com_y", "pelvis_upright_x", "pelvis_upright_y", "torso_upright"}
     for section in ("primitives", "expressions", "constraints", "monitors"):
         assert {k: v for k, v in talos[section].items() if k in panda[section]} == panda[section], section
     assert set(talos["constraints"]) - set(panda["constraints"]) == balance | auxiliary
