@@ -129,7 +129,6 @@ class NearestObstacles:
         # face by face it cost 1.5 ms with 28 faces, five times the controller's step)
         self._centres = np.array([f.centre for f in self.faces], float).reshape(-1, 2)
         self._normals = np.array([f.normal for f in self.faces], float).reshape(-1, 2)
-        self._tangents = np.column_stack((-self._normals[:, 1], self._normals[:, 0]))
         self._half = np.array([f.half_length for f in self.faces], float)
         self._poses = []  # each face's frame: origin on the floor, x its normal, z up
         for c, n2 in zip(self._centres, self._normals):
@@ -140,12 +139,10 @@ class NearestObstacles:
             self._poses.append(pose)
 
     def _distances(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(signed distance to each face's plane, distance to each face's segment), (P, F):
-        :meth:`sim.scene.ObstacleFace.signed_distance` and ``distance`` for every pair."""
-        d = points[:, None, :] - self._centres[None, :, :]
-        signed = np.einsum("pfi,fi->pf", d, self._normals)
-        excess = np.maximum(np.abs(np.einsum("pfi,fi->pf", d, self._tangents)) - self._half, 0.0)
-        return signed, np.hypot(signed, excess)
+        """(signed distance to each face's plane, distance to each face's segment), (P, F)."""
+        from sim.scene import face_distances  # here: sensing does not load the simulation
+
+        return face_distances(points, self._centres, self._normals, self._half)
 
     def update(self, t: float) -> None:
         corners = np.atleast_2d(np.asarray(self._outline(), float))[:, :2]

@@ -124,6 +124,19 @@ def _rz(yaw: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+def face_distances(points: np.ndarray, centres: np.ndarray, normals: np.ndarray,
+                   half_lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Floor distances of points (P, 2) from faces (centres (F, 2), unit outward normals
+    (F, 2), half lengths (F,)): (signed distance to each face's plane, positive on its outer
+    side; distance to each face's segment), each (P, F).  With d = x - c, tangent
+    t = (-n_y, n_x): signed = d·n, segment = hypot(d·n, max(|d·t| - half, 0))."""
+    d = np.asarray(points, float)[:, None, :2] - centres[None, :, :]
+    tangents = np.column_stack((-normals[:, 1], normals[:, 0]))
+    signed = np.einsum("pfi,fi->pf", d, normals)
+    excess = np.maximum(np.abs(np.einsum("pfi,fi->pf", d, tangents)) - half_lengths, 0.0)
+    return signed, np.hypot(signed, excess)
+
+
 @dataclass(frozen=True)
 class ObstacleFace:
     """A vertical face the base must keep clear of: ``centre`` (x, y) on the floor, the
@@ -135,17 +148,17 @@ class ObstacleFace:
     half_length: float
     owner: str
 
+    def _distances(self, xy) -> tuple[np.ndarray, np.ndarray]:
+        return face_distances(np.asarray(xy, float)[None, :2], np.asarray(self.centre, float)[None],
+                              np.asarray(self.normal, float)[None], np.array([self.half_length]))
+
     def distance(self, xy: np.ndarray) -> float:
         """Floor distance [m] from ``xy`` to the face (the segment, not its plane)."""
-        d = np.asarray(xy, float)[:2] - self.centre
-        along = np.array([-self.normal[1], self.normal[0]])
-        a = float(d @ along)
-        excess = max(abs(a) - self.half_length, 0.0)
-        return math.hypot(float(d @ self.normal), excess)
+        return float(self._distances(xy)[1][0, 0])
 
     def signed_distance(self, xy: np.ndarray) -> float:
         """Distance [m] of ``xy`` from the face's plane, positive on its outer side."""
-        return float((np.asarray(xy, float)[:2] - self.centre) @ self.normal)
+        return float(self._distances(xy)[0][0, 0])
 
 
 @dataclass
