@@ -20,7 +20,10 @@ and at 320 x 240 (vertical field of view 60°, ``sim.camera.render``, ER_TINY_RE
   (``upright_refine=False``);
 * ``single_pass``: the same model, one search of the whole image (``close_looks=False``);
 * ``pyramid_single_pass``: the feasibility study's model (the texture at 1, 1/2, 1/4, 1/8,
-  ``TrainingViews.pyramid()``) and one search.
+  ``TrainingViews.pyramid()``) and one search;
+* ``tracking``: ``coarse_to_fine`` given a prior (``detect(..., prior=)``), as a run's
+  camera is once the printer was found: the true pose 5 cm and 3° off (an estimate about ten
+  times worse than the runs' first ones), on the printer-free views too.
 
 Reported per resolution and configuration: recognition time per image (p50 / p95 [ms], wall
 clock, OpenCV's default threads), the detection rate (accepted with the root position
@@ -29,7 +32,7 @@ the errors of the correct ones (root position [cm], yaw [deg], p50 / p90 / max),
 positives on the printer-free views and their time; the render time per image; SIFT alone
 at 640 x 480, 320 x 240 and 384 x 288 (``sift_reference_ms``: the machine's speed in this
 run, the bulk of a search's cost); and the target (p50 <= 60 ms at 640 x 480, also as a
-multiple of one whole-image SIFT pass).  Ground truth: the printer body's
+multiple of one whole-image SIFT pass) for a first detection and for tracking.  Ground truth: the printer body's
 ``getBasePositionAndOrientation``.  The machine is shared: the load average at start and
 end is in the report.
 """
@@ -42,7 +45,7 @@ import os
 import sys
 import time
 from pathlib import Path
-from typing import NamedTuple
+from typing import NamedTuple, Optional
 
 import numpy as np
 
@@ -68,6 +71,8 @@ VFOV = math.radians(60.0)
 RESOLUTIONS = ((640, 480), (320, 240))
 CORRECT_M = 0.30               # accepted within this of the truth: a correct detection
 TARGET_640_P50_MS = 60.0
+PRIOR_ERROR_M = 0.05           # tracking: the prior's position error
+PRIOR_YAW_DEG = 3.0            # and its yaw error
 DISTANCE_BANDS = ((0.8, 1.5), (1.5, 2.25), (2.25, 3.0))
 
 
@@ -235,13 +240,29 @@ def _ms(samples) -> dict:
             "n": int(len(v))}
 
 
-def score(recogniser: PlanarRecogniser, images, views: list[View], negatives, scene: Scene) -> dict:
-    """Detection rate, errors and times of one configuration on the rendered views."""
+def tracking_priors(truth: Pose, n: int, rng) -> list[Pose]:
+    """``n`` priors for the tracking configuration: the true pose moved by
+    :data:`PRIOR_ERROR_M` in a random horizontal direction and turned by ±:data:`PRIOR_YAW_DEG`
+    about the vertical, an estimate about ten times worse than the runs' first ones."""
+    priors = []
+    for _ in range(n):
+        a, dyaw = rng.uniform(-math.pi, math.pi), math.radians(rng.choice([-1.0, 1.0]) * PRIOR_YAW_DEG)
+        c, s_ = math.cos(dyaw), math.sin(dyaw)
+        Rz = np.array([[c, -s_, 0.0], [s_, c, 0.0], [0.0, 0.0, 1.0]])
+        priors.append(Pose(truth.position + PRIOR_ERROR_M * np.array([math.cos(a), math.sin(a), 0.0]),
+                           Rz @ truth.rotation))
+    return priors
+
+
+def score(recogniser: PlanarRecogniser, images, views: list[View], negatives, scene: Scene,
+          priors: Optional[list[Pose]] = None) -> dict:
+    """Detection rate, errors and times of one configuration on the rendered views
+    (with ``priors``, view i is searched with prior i: tracking)."""
     times, t_err, yaw_err, bands = [], [], [], {f"{a}-{b}": [0, 0] for a, b in DISTANCE_BANDS}
     correct = wrong = 0
     reasons = []
-    for img, view in zip(images, views):
-        det = recogniser.detect(img, view.pose)
+    for i, (img, view) in enumerate(zip(images, views)):
+        det = recogniser.detect(img, view.pose, prior=None if priors is None else priors[i])
         times.append(det.seconds)
         band = next(f"{a}-{b}" for a, b in DISTANCE_BANDS if view.distance_m < b or b == DISTANCE_BANDS[-1][1])
         bands[band][1] += 1
@@ -258,8 +279,8 @@ def score(recogniser: PlanarRecogniser, images, views: list[View], negatives, sc
         dyaw = _yaw(det.pose_world.rotation) - _yaw(scene.printer_pose.rotation)
         yaw_err.append(abs(math.degrees(math.atan2(math.sin(dyaw), math.cos(dyaw)))))
     neg_times, false_pos = [], 0
-    for img, view in negatives:
-        det = recogniser.detect(img, view.pose)
+    for i, (img, view) in enumerate(negatives):
+        det = recogniser.detect(img, view.pose, prior=None if priors is None else priors[len(views) + i])
         neg_times.append(det.seconds)
         false_pos += det.found
     return {"detect_ms": _ms(times), "detection_rate": round(correct / max(1, len(views)), 3),
@@ -322,6 +343,8 @@ def main(argv=None) -> int:
         scene = build_scene(world, Path(tmp), rng)
         views = printer_views(scene, args.views, rng)
         negatives = away_views(scene, args.negatives, rng)
+        # their own generator: the other configurations' views do not depend on them
+        priors = tracking_priors(scene.printer_pose, len(views) + len(negatives), np.random.default_rng(args.seed + 1))
         report["resolutions"] = {}
         for W, H in RESOLUTIONS:
             print(f"[bench] {W}x{H} ...", file=sys.stderr, flush=True)
@@ -343,13 +366,20 @@ def main(argv=None) -> int:
             for name, (m, kwargs) in configs.items():
                 rec = PlanarRecogniser(m, K, **kwargs)
                 entry["configs"][name] = score(rec, images, views, list(zip(neg_images, negatives)), scene)
+            entry["configs"]["tracking"] = score(PlanarRecogniser(model, K), images, views,
+                                                 list(zip(neg_images, negatives)), scene, priors)
             report["resolutions"][f"{W}x{H}"] = entry
     p50 = report["resolutions"]["640x480"]["configs"]["coarse_to_fine"]["detect_ms"]["p50"]
     sift = report["sift_reference_ms"]["640x480"]
     # the machine's speed in this run: the p50 over one SIFT pass on a whole 640 x 480 image
-    report["targets"] = {"recognition_640x480_p50_ms": {"target": f"<= {TARGET_640_P50_MS:g}", "measured": p50,
-                                                         "met": p50 <= TARGET_640_P50_MS,
-                                                         "measured_over_sift_640x480": round(p50 / sift, 2)}}
+    tracked = report["resolutions"]["640x480"]["configs"]["tracking"]["detect_ms"]["p50"]
+    report["targets"] = {
+        "recognition_640x480_p50_ms": {"target": f"<= {TARGET_640_P50_MS:g}", "measured": p50,
+                                       "met": p50 <= TARGET_640_P50_MS,
+                                       "measured_over_sift_640x480": round(p50 / sift, 2)},
+        "tracking_640x480_p50_ms": {"target": f"<= {TARGET_640_P50_MS:g}", "measured": tracked,
+                                    "met": tracked <= TARGET_640_P50_MS,
+                                    "measured_over_sift_640x480": round(tracked / sift, 2)}}
     return finish(report, t_start, as_json=args.json)
 
 

@@ -103,6 +103,13 @@ looser ``vote_ratio``), needing ``zoom_min_votes`` agreeing matches.  The order:
    px wide) is searched; its detection or proposal gets a close look;
 2. failing that, the whole query is searched; accepted, or its proposal gets a close look.
 
+Tracking: given a ``prior`` (where the object was estimated to be, in the world) and the
+camera's pose, :meth:`PlanarRecogniser.detect` first looks closely at the face's quad
+projected under the prior (:meth:`PlanarRecogniser.prior_quad`), the crop sized as for a
+proposal; only when that fails does it search as above.  A robot that walks or drives to
+an object it has found re-detects it at the cost of that one crop (~1/3 of a whole-query
+SIFT pass) instead of a coarse and a whole search.
+
 Only a full-resolution search or a close look is accepted (poses from a 320 px image are
 2–5x less accurate, feasibility study).  Cost, 640 x 480, 2-core machine: SIFT is the bulk
 (the whole query ~60 ms idle, the coarse image a quarter of that, a close look's crop of
@@ -464,8 +471,10 @@ class Detection:
     corners in the query image (top-left, top-right, bottom-right, bottom-left of the
     texture; from the pose when there is one, else from the homography), for drawing;
     ``distance_m``: distance from the camera to the face's centre; ``tilt_deg``: angle of
-    the free (6-DOF) fit's z axis from world up, a measure of the fit's quality; ``zoom``: the upscaling of the search that decided
-    (1 for the whole query); ``seconds``: time spent in :meth:`~PlanarRecogniser.detect`.
+    the free (6-DOF) fit's z axis from world up, a measure of the fit's quality; ``zoom``:
+    the upscaling of the search that decided (1 for the whole query); ``stage``: that
+    search, ``"prior look"``, ``"close look"`` or ``"whole image"`` (empty when none was
+    accepted); ``seconds``: time spent in :meth:`~PlanarRecogniser.detect`.
     Quantities a rejected query did not reach are None / NaN.  For a rejection by a
     plausibility gate the rejected pose is kept (``pose_camera``, ``pose_world``) for
     diagnosis; ``found`` says whether to use it.
@@ -482,6 +491,7 @@ class Detection:
     distance_m: float = math.nan
     tilt_deg: float = math.nan
     zoom: float = 1.0
+    stage: str = ""
     seconds: float = 0.0
 
 
@@ -596,10 +606,16 @@ class PlanarRecogniser:
         self._index = cv2.flann_Index(self._features.descriptors, dict(algorithm=1, trees=_FLANN_TREES))
 
     # ------------------------------------------------------------------ entry point
-    def detect(self, rgb: np.ndarray, camera_pose: Optional[Union[Pose, tuple]] = None) -> Detection:
+    def detect(self, rgb: np.ndarray, camera_pose: Optional[Union[Pose, tuple]] = None, *,
+               prior: Optional[Union[Pose, tuple]] = None) -> Detection:
         """Search ``rgb`` ((H, W, 3) uint8 RGB, or (H, W) grayscale, the intrinsics' size)
         for the model; ``camera_pose`` is the camera's world pose (OpenCV axes), which
         enables the upright gate and :attr:`Detection.pose_world`.
+
+        ``prior``: where the object was estimated to be (its root's world pose; needs
+        ``camera_pose``).  The face's quad under the prior gets the first close look
+        (:meth:`prior_quad`); accepted, the image costs one crop's search instead of the
+        coarse and whole-query ones (tracking, module docstring).
 
         Coarse to fine (module docstring): the coarse image's detection or proposal
         gets a close look; failing that, the whole query is searched and its proposal gets
@@ -611,7 +627,7 @@ class PlanarRecogniser:
         looked: list[np.ndarray] = []   # proposals already looked at closely
         notes: list[str] = []           # why those looks failed
 
-        def close_look(quad: Optional[np.ndarray]) -> Optional[Detection]:
+        def close_look(quad: Optional[np.ndarray], what: str = "close look") -> Optional[Detection]:
             if quad is None or not self.close_looks or any(_box_iou(quad, q) > 0.5 for q in looked):
                 return None
             looked.append(quad)
@@ -620,13 +636,19 @@ class PlanarRecogniser:
                 return None
             det = self._search(view, cam).detection
             if det.found:
-                return det
-            notes.append(f"close look x{view.zoom:.1f}: {det.reason}")
+                return replace(det, stage=what)
+            notes.append(f"{what} x{view.zoom:.1f}: {det.reason}")
             return None
 
         def done(det: Detection) -> Detection:
             return replace(det, seconds=time.perf_counter() - t0)
 
+        if prior is not None:
+            if cam is None:
+                raise RecognitionInputError("a prior needs the camera's world pose")
+            det = close_look(self.prior_quad(Pose.of(*prior), cam), "prior look")
+            if det is not None:
+                return done(det)
         coarse = self._coarse_view(gray)
         if coarse is not None:
             found = self._search(coarse, cam)
@@ -635,11 +657,26 @@ class PlanarRecogniser:
                 return done(det)
         full = self._search(_View(gray, self._K, 1.0, np.zeros(2)), cam)
         if full.detection.found:
-            return done(full.detection)
+            return done(replace(full.detection, stage="whole image"))
         det = close_look(full.proposal)
         if det is not None:
             return done(det)
         return done(replace(full.detection, reason="; ".join([full.detection.reason] + notes)))
+
+    def prior_quad(self, prior: Pose, cam: Pose) -> Optional[np.ndarray]:
+        """The face's corners (4, 2) [query px] for the object at ``prior`` seen from
+        ``cam`` (world poses, the camera's in OpenCV axes): X_c = R_wc^T (R_wo X_o + p_wo
+        - p_wc), projected by K.  None when a corner is not in front of the camera
+        (z_c < 0.1 m) or the quad misses the image."""
+        X_w = prior.apply(self.model.face_to_object.apply(self.model.face_corners))
+        X_c = (X_w - np.asarray(cam.position)) @ np.asarray(cam.rotation)
+        if np.any(X_c[:, 2] < 0.1):
+            return None
+        quad = _pinhole(self._K, X_c)
+        lo, hi = quad.min(axis=0), quad.max(axis=0)
+        if hi[0] < 0 or hi[1] < 0 or lo[0] > self.intrinsics.width - 1 or lo[1] > self.intrinsics.height - 1:
+            return None
+        return quad
 
     # ------------------------------------------------------------------ stages
     def _gray(self, img: np.ndarray) -> np.ndarray:

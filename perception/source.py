@@ -10,7 +10,8 @@ of the object's root pose.  Until the first accepted detection the object has no
 Which detection becomes the estimate: a closer view is a better one (the pose error grows
 with the distance: a few millimetres at 1 m, centimetres at 3 m), so an accepted detection
 replaces the estimate when it was made at least ``refine_step`` closer, or within
-``operating_range``.  Once an estimate was made within ``operating_range`` the source stops
+``operating_range``.  The current estimate is the recogniser's prior: it looks where the
+estimate says the face is first (tracking, ``perception.recognition``).  Once an estimate was made within ``operating_range`` the source stops
 looking: the robot acts on that estimate, and an arm that comes into view while it works
 cannot spoil it.
 
@@ -57,9 +58,11 @@ class EstimateRecord:
     position_error_m: float = math.nan
     angle_error_rad: float = math.nan
     seconds: float = 0.0
+    stage: str = ""  # the recogniser's search that decided (Detection.stage)
 
     def as_dict(self) -> dict:
-        return {"t": round(self.t, 4), "found": self.found, "reason": self.reason, "inliers": self.inliers,
+        return {"t": round(self.t, 4), "found": self.found, "stage": self.stage, "reason": self.reason,
+                "inliers": self.inliers,
                 "distance_m": _r(self.distance_m), "used": self.used,
                 "position_error_m": _r(self.position_error_m), "angle_error_deg": _r(math.degrees(self.angle_error_rad)),
                 "seconds": round(self.seconds, 4)}
@@ -112,7 +115,7 @@ class RecognitionSource:
         cam = self._camera_pose()
         if self.estimate is not None and not self._may_refine(cam):
             return  # no closer than the estimate's view: an image would not change it
-        det = self.recogniser.detect(self._render(cam), camera_pose=cam)
+        det = self.recogniser.detect(self._render(cam), camera_pose=cam, prior=self.estimate)
         used = det.found and self._better(det)
         if det.found is False and det.inliers >= self.recogniser.min_inliers // 2 and det.pose_camera is not None:
             self.false_detections += 1  # it matched something and a gate rejected it
@@ -122,7 +125,7 @@ class RecognitionSource:
         if used:
             self.estimate, self.estimate_range = det.pose_world, float(det.distance_m)
         self.log.append(EstimateRecord(t, det.found, det.reason, det.inliers, det.distance_m, used, err[0], err[1],
-                                       det.seconds))
+                                       det.seconds, det.stage))
 
     def _may_refine(self, cam: Pose) -> bool:
         """Whether a view from ``cam`` could replace the estimate: the camera is nearer the
@@ -160,7 +163,9 @@ class RecognitionSource:
         used = [r for r in self.log if r.used]
         out = {"images": len(self.log), "detections": sum(r.found for r in self.log),
                "false_detections": self.false_detections,
-               "recognition_ms_p50": _r(1e3 * float(np.median([r.seconds for r in self.log])), 2) if self.log else None}
+               "recognition_ms_p50": _r(1e3 * float(np.median([r.seconds for r in self.log])), 2) if self.log else None,
+               "recognition_ms_mean": _r(1e3 * float(np.mean([r.seconds for r in self.log])), 2) if self.log else None,
+               "prior_looks_accepted": sum(r.stage == "prior look" for r in self.log)}
         if used:
             first, last = used[0], used[-1]
             out["first_estimate"] = first.as_dict()

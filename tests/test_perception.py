@@ -252,6 +252,41 @@ def test_found_at_3m(scene, recogniser):
     assert det.zoom > 1.0  # a 62 px wide face needs the close look
 
 
+def _moved(pose: Pose, dx: float, dy: float, dyaw_deg: float) -> Pose:
+    c, s = math.cos(math.radians(dyaw_deg)), math.sin(math.radians(dyaw_deg))
+    return Pose(pose.position + np.array([dx, dy, 0.0]), np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]) @ pose.rotation)
+
+
+def test_a_prior_is_tracked_with_one_close_look(scene, recogniser, model):
+    """Given where the printer was estimated (5 cm and 3° off), the face's quad under that
+    prior is looked at first and decides; with no prior the cold stages decide."""
+    cam = _camera(scene, 2.0, 20.0)
+    img = render(scene["client"], *cam, K640)
+    truth_corners = project(K640, cam, scene["truth"].apply(model.face_to_object.apply(model.face_corners))).pixels
+    assert np.abs(recogniser.prior_quad(scene["truth"], cam) - truth_corners).max() < 1e-6
+    cold = recogniser.detect(img, cam)
+    assert cold.found and cold.stage in ("close look", "whole image")
+    det = recogniser.detect(img, cam, prior=_moved(scene["truth"], 0.04, -0.03, 3.0))
+    assert det.found and det.stage == "prior look", det.reason
+    err, yaw = _errors(det, scene["truth"])
+    assert err <= 0.05 and yaw <= 4.0, (err, yaw)
+
+
+def test_a_wrong_prior_falls_back_to_the_cold_search(scene, recogniser):
+    """A prior 1.5 m off (its quad on the wall beside the printer, or behind the camera):
+    the prior look fails and the coarse-to-fine search still finds the printer."""
+    cam = _camera(scene, 1.5)
+    img = render(scene["client"], *cam, K640)
+    for prior in (_moved(scene["truth"], 0.0, 1.5, 0.0), Pose(cam.position - 2.0 * scene["normal"],
+                                                                scene["truth"].rotation)):
+        det = recogniser.detect(img, cam, prior=prior)
+        assert det.found and det.stage != "prior look", det.reason
+        err, _ = _errors(det, scene["truth"])
+        assert err <= 0.03, err
+    with pytest.raises(RecognitionInputError, match="a prior needs the camera's world pose"):
+        recogniser.detect(img, prior=scene["truth"])
+
+
 def test_not_found_when_turned_away(scene, recogniser):
     """The camera at the 1 m spot turned round: the distractor behind it fills the view."""
     cam = _camera(scene, 1.0)

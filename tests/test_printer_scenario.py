@@ -213,6 +213,9 @@ def test_recognition_source_estimates_refines_and_stops_looking(printer, kb):
     summary = source.summary()
     assert summary["final_estimate"]["position_error_m"] < 0.01 and summary["final_estimate"]["angle_error_deg"] < 2
     assert summary["first_estimate"]["position_error_m"] < 0.10
+    # the closer image was searched where the first estimate put the face (tracking)
+    assert [r["stage"] for r in summary["log"]] == [summary["log"][0]["stage"], "prior look"]
+    assert summary["log"][0]["stage"] in ("close look", "whole image") and summary["prior_looks_accepted"] == 1
     P, R = source.object_poses()["printer"]
     assert np.linalg.norm(P - body.link_pose("body")[0]) < 0.01
 
