@@ -8,6 +8,7 @@ object: compact_printer
 label: compact printer
 description: A 0.38 m wide desk printer (NORDLYS Compact 38 w), its power button on the upper left of the front.
 support_height: 0.60                   # the office's desks
+refine_estimate_within: 1.3            # the camera re-estimates it down to 1.3 m, then stops looking
 body: {width: 0.38, depth: 0.34, height: 0.22, mass: 8.0}        # the housing below the cover [m, kg]
 printer:
   texture: compact_printer_front.png   # the front as the camera sees it, cover included (0.38 x 0.25 m)

@@ -10,6 +10,7 @@ on, and the front's picture (the recognition model).  Read and checked here
     description: ...                           # optional
     scene_name: compact_printer                # optional (default: the object name)
     support_height: 0.60                       # optional: the desk it is meant for
+    refine_estimate_within: 1.3                # optional: how close the camera re-estimates it [m]
     body: {width: 0.38, depth: 0.34, height: 0.22, mass: 8.0}   # the housing below the cover
     printer:
       texture: compact_printer_front.png       # the front as the camera sees it, cover included
@@ -63,7 +64,8 @@ ASPECT_TOLERANCE = 0.03  #: relative difference allowed between the image's and 
 _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 _CLASS_NAME = re.compile(r"[A-Z][A-Za-z0-9]*\Z")
 
-PRINTER_TOP_KEYS = ["object", "class", "label", "description", "scene_name", "support_height", "body", "printer"]
+PRINTER_TOP_KEYS = ["object", "class", "label", "description", "scene_name", "support_height",
+                    "refine_estimate_within", "body", "printer"]
 BODY_KEYS = {"width": False, "depth": False, "height": False, "mass": False}
 PRINTER_KEYS = ["texture", "cover", "tray", "button"]
 COVER_KEYS = {"thickness": False, "lip": False, "mass": False, "travel": False, "resistance": True}
@@ -164,6 +166,8 @@ def read_printer_form(data: dict) -> dict:
     if scene is not None and not _IDENTIFIER.match(scene):
         errors.append(f"scene_name: {_brief(scene)} is not an identifier (letters, digits, _)")
     support = _number("support_height", data["support_height"], True, errors) if "support_height" in data else ZERO
+    refine = (_number("refine_estimate_within", data["refine_estimate_within"], False, errors)
+              if "refine_estimate_within" in data else None)
     body = _block(data, "body", "body", BODY_KEYS, errors)
     printer = data.get("printer")
     cover = tray = handle = button = texture = None
@@ -205,8 +209,6 @@ def read_printer_form(data: dict) -> dict:
                               f"{Dp - D('0.04')} m (the body's depth less 4 cm)")
             if handle is not None and handle["length"] > tray["width"]:
                 errors.append(f"printer.tray.handle.length: {handle['length']} m is longer than the tray front")
-            if handle is not None and handle["length"] > tray["width"]:
-                pass
         if button is not None:
             if not button["radius"] < button["inset"] < W / 2 - D("0.05"):
                 errors.append(f"printer.button.inset: {button['inset']} m from the side must be more than the "
@@ -224,7 +226,7 @@ def read_printer_form(data: dict) -> dict:
     if errors:
         raise ShortFormError(errors)
     return dict(o=name, cls=cls, label=strings.get("label", name.replace("_", " ")),
-                description=strings.get("description"), scene=scene, support=support, body=body,
+                description=strings.get("description"), scene=scene, support=support, refine=refine, body=body,
                 cover=cover, tray=tray, handle=handle, button=button, texture=texture)
 
 
@@ -385,6 +387,8 @@ def _turtle(spec: dict, size: tuple[int, int]) -> str:
     n = _n
     desc = f"    rh:description {_text(spec['description'])} ;\n" if spec["description"] else ""
     sup = f"    rh:supportHeight {n(spec['support'])} ;\n" if spec["support"] else ""
+    if spec.get("refine") is not None:
+        sup += f"    rh:refineEstimateWithin {n(spec['refine'])} ;\n"
     r = f"rh:{o}"
     side = "left" if btn["side"] == "left" else "right"
     return f"""{r} a owl:NamedIndividual, rh:{spec['cls']} ;

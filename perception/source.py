@@ -87,10 +87,12 @@ class RecognitionSource:
     """
 
     def __init__(self, obj: str, recogniser: PlanarRecogniser, camera_pose: Callable[[], Pose],
-                 render: Callable[[Pose], np.ndarray], truth: Callable[[], Pose], *, period: float = 0.5,
-                 operating_range: float = 1.3, refine_step: float = 0.15, name: str = "vision"):
+                 render: Callable[[Pose], np.ndarray], truth: Callable[[], Pose], *, operating_range: float,
+                 period: float = 0.5, refine_step: float = 0.15, name: str = "vision"):
         if not period > 0:
             raise ValueError(f"period must be positive, got {period!r}")
+        if not operating_range >= 0:
+            raise ValueError(f"operating_range must be >= 0 [m], got {operating_range!r}")
         self.obj, self.name = obj, name
         self.recogniser = recogniser
         self._camera_pose, self._render, self._truth = camera_pose, render, truth

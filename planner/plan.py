@@ -8,6 +8,7 @@ world will judge it.  :func:`resolve_run` returns the plan, or the exit code to 
 """
 from __future__ import annotations
 
+import math
 import sys
 from dataclasses import dataclass, field
 from typing import Optional
@@ -250,10 +251,31 @@ def perception_sources(kb, program, platform, model, obj: str) -> list:
     except RecognitionModelError as exc:
         raise CommandError(f"the program watches {wanted}, but {obj} cannot be recognised: {exc}") from None
     recogniser = PlanarRecogniser(recognition_model, camera_intrinsics(platform.camera))
-    return [_recognition_factory(model.scene_name, recogniser, platform.camera)]
+    return [_recognition_factory(model.scene_name, recogniser, platform.camera,
+                                 _refine_within(kb, obj, program, f"{model.scene_name}/estimate_range"))]
 
 
-def _recognition_factory(scene_name: str, recogniser, camera):
+def _refine_within(kb, obj: str, program, variable: str) -> float:
+    """How close the camera keeps re-estimating ``obj`` [m]: its ``rh:refineEstimateWithin``,
+    else the tightest upper bound the program's monitors put on ``variable`` (the range
+    the program waits for), else 0 (it looks as long as it gets closer)."""
+    from ontology.kb import RH
+
+    value = kb.graph.value(RH[obj[3:] if obj.startswith("rh:") else obj], RH.refineEstimateWithin)
+    if value is not None:
+        try:
+            within = float(value.toPython())
+        except (TypeError, ValueError):
+            within = math.nan
+        if not within >= 0:
+            raise CommandError(f"{obj}'s rh:refineEstimateWithin must be a distance >= 0 [m], got {value}")
+        return within
+    bounds = [m.upper for m in program.monitors.values()
+              if m.type == "external" and m.variable == variable and m.upper is not None]
+    return min(bounds) if bounds else 0.0
+
+
+def _recognition_factory(scene_name: str, recogniser, camera, refine_within: float):
     """f(scene, truth) -> RecognitionSource over the scene's robot camera and renderer."""
     def make(scene, truth):
         from perception.camera import Pose
@@ -273,7 +295,7 @@ def _recognition_factory(scene_name: str, recogniser, camera):
                                  # no shadows: half the cost, and recognition does not need them
                                  lambda pose: render(scene.world.client, pose.position, pose.rotation, intrinsics,
                                                      shadow=False, hidden=housing),
-                                 lambda: Pose.of(*body.link_pose(body.model.root)))
+                                 lambda: Pose.of(*body.link_pose(body.model.root)), operating_range=refine_within)
     return make
 
 

@@ -213,6 +213,7 @@ def test_the_builder_and_the_recogniser_find_the_layer_assets(added):
     planar = PlanarModel.from_kb(added.kb, "compact_printer")
     assert planar.source == added.layer / "assets" / "compact_printer" / "front_texture.png"
     assert planar.texture.shape == (674, 1024) and (planar.width, planar.height) == (0.38, 0.25)
+    assert added.kb.graph.value(RH.compact_printer, RH.refineEstimateWithin).toPython() == Decimal("1.3")
 
 
 @pytest.mark.java

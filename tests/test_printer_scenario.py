@@ -195,7 +195,7 @@ def test_recognition_source_estimates_refines_and_stops_looking(printer, kb):
         return render(world.client, pose.position, pose.rotation, K, shadow=False)
 
     source = RecognitionSource("printer", PlanarRecogniser(PlanarModel.from_kb(kb, "printer"), K), camera_pose, draw,
-                               lambda: Pose.of(*body.link_pose("body")), period=0.5)
+                               lambda: Pose.of(*body.link_pose("body")), period=0.5, operating_range=1.3)
     assert source.values()["printer/estimate_range"] == NOT_YET and source.object_poses() == {"printer": None}
     source.update(0.0)
     assert source.values()["printer/detected"] == 1.0
@@ -218,6 +218,28 @@ def test_recognition_source_estimates_refines_and_stops_looking(printer, kb):
     assert summary["log"][0]["stage"] in ("close look", "whole image") and summary["prior_looks_accepted"] == 1
     P, R = source.object_poses()["printer"]
     assert np.linalg.norm(P - body.link_pose("body")[0]) < 0.01
+
+
+def test_how_close_the_camera_refines_is_knowledge(kb):
+    """The object's rh:refineEstimateWithin, else the program's bound on its estimate_range,
+    else 0 (refine as long as the camera gets closer); a bad value is named."""
+    from types import SimpleNamespace
+
+    import rdflib
+
+    from ontology.kb import RH
+    from planner.console import CommandError
+    from planner.plan import _refine_within
+
+    look = SimpleNamespace(type="external", variable="printer/estimate_range", upper=1.5)
+    program = SimpleNamespace(monitors={"estimated_close": look})
+    assert _refine_within(kb, "printer", program, "printer/estimate_range") == pytest.approx(1.3)
+    bare = SimpleNamespace(graph=rdflib.Graph())
+    assert _refine_within(bare, "printer", program, "printer/estimate_range") == 1.5
+    assert _refine_within(bare, "printer", SimpleNamespace(monitors={}), "printer/estimate_range") == 0.0
+    bare.graph.add((RH.printer, RH.refineEstimateWithin, rdflib.Literal("near")))
+    with pytest.raises(CommandError, match="rh:refineEstimateWithin must be a distance >= 0"):
+        _refine_within(bare, "printer", program, "printer/estimate_range")
 
 
 # ------------------------------------------------------------------------------ the whole task
