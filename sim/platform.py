@@ -181,12 +181,14 @@ class PlatformModel:
     collision_free_links: Tuple[str, ...] = ()  # links that collide with nothing (safety volumes)
     camera: Optional[CameraModel] = None  # the camera perception renders (rh:cameraFrame)
     physics_rate: float = 240.0  # [Hz] the physics steps of a run (rh:physicsRate)
-    single_support_physics_rate: Optional[float] = None  # [Hz] on one sole (rh:singleSupportPhysicsRate)
+    # [Hz] on one sole (rh:singleSupportPhysicsRate; from_kb defaults it to physics_rate,
+    # None in a model built by hand means the same)
+    single_support_physics_rate: Optional[float] = None
 
     def physics_rate_for(self, support: str) -> float:
         """The physics rate [Hz] while the robot stands on ``support`` (a task's field:
-        ``double``, ``left``, ``right``): the single-support rate on one sole, if any."""
-        if support != "double" and self.single_support_physics_rate:
+        ``double``, ``left``, ``right``): the single-support rate on one sole."""
+        if support != "double" and self.single_support_physics_rate is not None:
             return self.single_support_physics_rate
         return self.physics_rate
 

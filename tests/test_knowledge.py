@@ -252,6 +252,28 @@ def test_a_platform_frame_replaces_a_template(reasoner):
     assert "robot/lift" not in json.dumps(reasoner.spec("operate_printer", robot="pr2"))
 
 
+def test_every_replacing_template_needs_a_robot_frame_of_its_own(reasoner):
+    """A template that replaces another (rh:replacesTemplate) is chosen only on a robot that
+    defines every robot frame it binds: so it must bind one the replaced template does not
+    (else it would replace it on every robot), and no template has two stand-ins (which one
+    a robot got would depend on the order of the triples)."""
+    from rdflib import RDF
+
+    from ontology.kb import RH
+
+    g = reasoner.kb.graph
+    robot_roles = set(g.subjects(RDF.type, RH.RobotFrameRole))
+    pairs = list(g.subject_objects(RH.replacesTemplate))
+    assert pairs, "the shipped knowledge base has a replacing template (tpl_reach_lip_under)"
+    for variant, own in pairs:
+        assert (own, RDF.type, RH.ConstraintTemplate) in g and (variant, RDF.type, RH.ConstraintTemplate) in g
+        own_roles = set(g.objects(own, RH.requiresRole)) & robot_roles
+        variant_roles = set(g.objects(variant, RH.requiresRole)) & robot_roles
+        assert variant_roles - own_roles, f"{variant} binds no robot frame that {own} does not"
+    owners = [own for _, own in pairs]
+    assert len(owners) == len(set(owners)), "a template with two stand-ins"
+
+
 def test_spec_refuses_an_infeasible_pair(reasoner):
     with pytest.raises(InfeasibleTaskError) as exc:
         reasoner.spec("roll_dough", robot="pr2")
