@@ -86,8 +86,11 @@ def trial_record(run_dir: Path) -> dict:
     for key in ("first_estimate", "final_estimate"):
         est = vision.get(key)
         if est and est.get("position_error_m") is not None:
-            rec[key] = {"distance_m": est["distance_m"], "position_mm": 1000 * est["position_error_m"],
-                        "angle_deg": est["angle_error_deg"]}
+            # the estimate the robot acted on (fused over the views), where the run has it
+            fused = est.get("estimate_error_m") is not None
+            rec[key] = {"distance_m": est["distance_m"],
+                        "position_mm": 1000 * est["estimate_error_m" if fused else "position_error_m"],
+                        "angle_deg": est["estimate_angle_error_deg" if fused else "angle_error_deg"]}
     rec["outcome"] = "success" if rec["success"] else "failure"
     return rec
 

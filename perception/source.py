@@ -7,33 +7,43 @@ recogniser (``perception.recognition``) and, on an accepted detection, updates i
 of the object's root pose.  Until the first accepted detection the object has no frame
 (``object_poses`` says ``None``): the program cannot act on where the object really is.
 
-Which detection becomes the estimate: a closer view is a better one (the pose error grows
+Which detections make the estimate: a closer view is a better one (the pose error grows
 with the distance: a few millimetres at 1 m, centimetres at 3 m), so an accepted detection
-replaces the estimate when it was made at least ``refine_step`` closer, or within
-``operating_range``.  The current estimate is the recogniser's prior: it looks where the
-estimate says the face is first (tracking, ``perception.recognition``).  Once an estimate was made within ``operating_range`` the source stops
-looking: the robot acts on that estimate, and an arm that comes into view while it works
-cannot spoil it.
+counts when it was made at least ``refine_step`` closer than the closest so far, or within
+``operating_range`` (the object's ``rh:refineEstimateWithin``, ``planner.plan``).  The
+estimate fuses every detection that counted, each weighted by the inverse of its variance,
+taken as growing with the distance d to the fourth power (a PnP pose's depth error grows
+with d²)::
+
+    w_i = d_i^-4 ,   p = Σ w_i p_i / Σ w_i ,   R = the rotation nearest Σ w_i R_i
+
+(the chordal mean: U diag(1, 1, det U Vᵀ) Vᵀ for Σ w_i R_i = U S Vᵀ).  The closest views
+dominate, and one unlucky close view no longer decides alone (pr2, seed 0: a detection
+from 1.26 m 15.7 mm off, after one from 1.40 m 3.2 mm off, made the cover's grasp slip).
+The current estimate is the recogniser's prior: it looks where the estimate says the face
+is first (tracking, ``perception.recognition``).  Once a detection within
+``operating_range`` counted, the source stops looking: the robot acts on that estimate, and
+an arm that comes into view while it works cannot spoil it.
 
 Published values (``<object>`` is the object's scene name):
 
 ``<object>/detected``
     1 once the object has been found (an estimate exists), else 0.
 ``<object>/estimate_range``
-    the camera's distance to the object's face when the current estimate was made [m]
+    the camera's distance to the object's face at the closest view in the estimate [m]
     (1e3 before the first one): a monitor waits on it to re-estimate at close range.
 ``<object>/false_detections``
     how many detections the gates rejected although the recogniser matched something.
 
-Every image's outcome is logged (:attr:`RecognitionSource.log`) with the estimate's error
-against the simulation's truth (position [m] and angle [rad]); the truth is used for the
-record only, never for the estimate.
+Every image's outcome is logged (:attr:`RecognitionSource.log`) with its detection's error
+against the simulation's truth and the error of the estimate after it (position [m] and
+angle [rad]); the truth is used for the record only, never for the estimate.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Callable, List, Mapping, Optional
+from typing import Callable, List, Mapping, Optional, Sequence
 
 import numpy as np
 
@@ -54,17 +64,21 @@ class EstimateRecord:
     reason: str
     inliers: int
     distance_m: float
-    used: bool  # became the estimate
-    position_error_m: float = math.nan
+    used: bool  # went into the estimate
+    position_error_m: float = math.nan  # the detection's
     angle_error_rad: float = math.nan
     seconds: float = 0.0
     stage: str = ""  # the recogniser's search that decided (Detection.stage)
+    estimate_error_m: float = math.nan  # the estimate's after this image (fused)
+    estimate_angle_error_rad: float = math.nan
 
     def as_dict(self) -> dict:
         return {"t": round(self.t, 4), "found": self.found, "stage": self.stage, "reason": self.reason,
                 "inliers": self.inliers,
                 "distance_m": _r(self.distance_m), "used": self.used,
                 "position_error_m": _r(self.position_error_m), "angle_error_deg": _r(math.degrees(self.angle_error_rad)),
+                "estimate_error_m": _r(self.estimate_error_m),
+                "estimate_angle_error_deg": _r(math.degrees(self.estimate_angle_error_rad)),
                 "seconds": round(self.seconds, 4)}
 
 
@@ -77,6 +91,19 @@ def pose_error(estimate: Pose, truth: Pose) -> tuple[float, float]:
     dp = float(np.linalg.norm(np.asarray(estimate.position) - np.asarray(truth.position)))
     c = (np.trace(np.asarray(estimate.rotation) @ np.asarray(truth.rotation).T) - 1.0) / 2.0
     return dp, float(math.acos(max(-1.0, min(1.0, c))))
+
+
+def fuse(views: Sequence[tuple[float, Pose]]) -> Pose:
+    """The weighted mean of poses ``(w_i, pose_i)``: positions averaged, rotations by the
+    chordal mean (the rotation nearest Σ w_i R_i in the Frobenius norm)."""
+    w = np.array([v[0] for v in views], dtype=float)
+    if not len(w) or not np.all(w > 0):
+        raise ValueError("fuse needs at least one pose, all weights positive")
+    P = np.array([np.asarray(v[1].position, dtype=float) for v in views])
+    M = sum(wi * np.asarray(v[1].rotation, dtype=float) for wi, v in zip(w, views))
+    U, _, Vt = np.linalg.svd(M)
+    D = np.diag([1.0, 1.0, float(np.sign(np.linalg.det(U @ Vt))) or 1.0])
+    return Pose((w[:, None] * P).sum(axis=0) / w.sum(), U @ D @ Vt)
 
 
 class RecognitionSource:
@@ -99,6 +126,7 @@ class RecognitionSource:
         self.period, self.operating_range, self.refine_step = float(period), float(operating_range), float(refine_step)
         self.estimate: Optional[Pose] = None
         self.estimate_range = NOT_YET
+        self._views: List[tuple[float, Pose]] = []  # (weight, world pose) of the detections fused
         self.false_detections = 0
         self.log: List[EstimateRecord] = []
         self._next = 0.0
@@ -124,15 +152,18 @@ class RecognitionSource:
         err = (math.nan, math.nan)
         if det.found and det.pose_world is not None:
             err = pose_error(det.pose_world, self._truth())
+        est_err = (math.nan, math.nan)
         if used:
-            self.estimate, self.estimate_range = det.pose_world, float(det.distance_m)
+            self._views.append((float(det.distance_m) ** -4, det.pose_world))
+            self.estimate = fuse(self._views)
+            self.estimate_range = min(self.estimate_range, float(det.distance_m))
+            est_err = pose_error(self.estimate, self._truth())
         self.log.append(EstimateRecord(t, det.found, det.reason, det.inliers, det.distance_m, used, err[0], err[1],
-                                       det.seconds, det.stage))
+                                       det.seconds, det.stage, est_err[0], est_err[1]))
 
     def _may_refine(self, cam: Pose) -> bool:
-        """Whether a view from ``cam`` could replace the estimate: the camera is nearer the
-        estimated object than ``refine_step`` short of the estimate's own range, or within
-        the operating range."""
+        """Whether a view from ``cam`` could count: the camera is nearer the estimated object
+        than ``refine_step`` short of the closest view so far, or within the operating range."""
         face = self.estimate.rotation @ self._face_centre + self.estimate.position
         d = float(np.linalg.norm(np.asarray(cam.position) - face))
         return d <= self.estimate_range - self.refine_step or d <= self.operating_range
@@ -160,8 +191,10 @@ class RecognitionSource:
         return {f"{self.obj}/estimate_error_m": err[0], f"{self.obj}/estimate_error_deg": math.degrees(err[1])}
 
     def summary(self) -> dict:
-        """What summary.json records: every image's outcome, and the errors at the first
-        estimate and at the one the robot acted on last."""
+        """What summary.json records: every image's outcome, and the records of the first
+        and the last detection that went into the estimate (``position_error_m``: that
+        detection's error; ``estimate_error_m``: the fused estimate's after it, what the
+        robot acts on)."""
         used = [r for r in self.log if r.used]
         out = {"images": len(self.log), "detections": sum(r.found for r in self.log),
                "false_detections": self.false_detections,
@@ -181,4 +214,4 @@ def camera_intrinsics(camera) -> CameraIntrinsics:
     return CameraIntrinsics.from_vertical_fov(camera.width, camera.height, camera.vfov)
 
 
-__all__ += ["camera_intrinsics", "pose_error"]
+__all__ += ["camera_intrinsics", "pose_error", "fuse"]

@@ -315,4 +315,4 @@ def test_pr2_operates_the_second_printer(tmp_path, capsys, monkeypatch):
     assert s["scene_values"]["compact_printer/lower_tray_joint"] >= 0.15
     assert s["scene_values"]["compact_printer/upper_cover_joint"] >= math.radians(60)
     final = s["sensing"]["vision"]["final_estimate"]
-    assert final["position_error_m"] <= 0.01 and final["angle_error_deg"] <= 2.0
+    assert final["estimate_error_m"] <= 0.01 and final["estimate_angle_error_deg"] <= 2.0

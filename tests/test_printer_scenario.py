@@ -177,6 +177,25 @@ def test_an_object_tracked_but_not_found_has_no_frame():
     assert np.allclose(P, 1.0)
 
 
+def test_fuse_weights_positions_and_takes_the_nearest_rotation():
+    """The estimate fuses the detections: a weighted mean of positions, and of rotations the
+    one nearest the weighted sum (yaws +-10 degrees with equal weights: no yaw)."""
+    from perception.source import fuse
+
+    def yawed(deg, x):
+        c, s_ = math.cos(math.radians(deg)), math.sin(math.radians(deg))
+        return Pose(np.array([x, 0.0, 0.0]), np.array([[c, -s_, 0], [s_, c, 0], [0, 0, 1]]))
+
+    mean = fuse([(1.0, yawed(10.0, 0.0)), (1.0, yawed(-10.0, 1.0))])
+    assert np.allclose(mean.position, [0.5, 0, 0]) and np.allclose(mean.rotation, np.eye(3))
+    near = fuse([(1.0 / 1.2 ** 4, yawed(0.0, 0.0)), (1.0 / 2.4 ** 4, yawed(30.0, 1.7))])
+    assert near.position[0] == pytest.approx(0.1, abs=1e-9)  # 1/17 of the way: weights d^-4
+    assert np.allclose(near.rotation @ near.rotation.T, np.eye(3)) and np.linalg.det(near.rotation) > 0
+    assert 0.0 < math.degrees(math.atan2(near.rotation[1, 0], near.rotation[0, 0])) < 30.0 / 16
+    with pytest.raises(ValueError, match="at least one pose"):
+        fuse([])
+
+
 def test_recognition_source_estimates_refines_and_stops_looking(printer, kb):
     from perception.recognition import PlanarModel, PlanarRecogniser
     from perception.source import NOT_YET, RecognitionSource
@@ -211,7 +230,7 @@ def test_recognition_source_estimates_refines_and_stops_looking(printer, kb):
     source.update(1.5)  # settled: it no longer looks
     assert len(renders) == 2
     summary = source.summary()
-    assert summary["final_estimate"]["position_error_m"] < 0.01 and summary["final_estimate"]["angle_error_deg"] < 2
+    assert summary["final_estimate"]["estimate_error_m"] < 0.01 and summary["final_estimate"]["estimate_angle_error_deg"] < 2
     assert summary["first_estimate"]["position_error_m"] < 0.10
     # the closer image was searched where the first estimate put the face (tracking)
     assert [r["stage"] for r in summary["log"]] == [summary["log"][0]["stage"], "prior look"]
@@ -271,7 +290,7 @@ def test_pr2_operates_the_printer(tmp_path, capsys):
     assert s["scene_values"]["printer/upper_cover_joint"] >= math.radians(60)
     vision = s["sensing"]["vision"]
     assert vision["first_estimate"]["position_error_m"] <= 0.10
-    assert vision["final_estimate"]["position_error_m"] <= 0.01 and vision["final_estimate"]["angle_error_deg"] <= 2.0
+    assert vision["final_estimate"]["estimate_error_m"] <= 0.01 and vision["final_estimate"]["estimate_angle_error_deg"] <= 2.0
     states = [t["to"] for t in s["transitions"]]
     assert states[0] == "S.2" and states[-1] == "success"
     header = (tmp_path / "run" / "trace.csv").read_text().splitlines()[0].split(",")
