@@ -15,7 +15,9 @@ estimate (position [mm], angle [deg]: p50 and max); the simulated time per phase
 navigate, look, tray, let go, cover, button: p50 [s], from the transitions and the program's
 state names); the whole run's simulated and wall time (p50); and the control step (the
 runs' own p50 and p95 [µs] of ``TaskController.step``, their median over the trials):
-the control step of each robot in this scenario.  The load average at the start is in the
+the control step of each robot in this scenario; and the recognition time per image over every
+image of the robot's runs (p50, p95, mean [ms]) with how many were decided by the look at
+the prior estimate (tracking).  The load average at the start is in the
 report (the machine is shared).
 """
 from __future__ import annotations
@@ -91,6 +93,8 @@ def trial_record(run_dir: Path) -> dict:
             rec[key] = {"distance_m": est["distance_m"],
                         "position_mm": 1000 * est["estimate_error_m" if fused else "position_error_m"],
                         "angle_deg": est["estimate_angle_error_deg" if fused else "angle_error_deg"]}
+    rec["recognition_s"] = [r["seconds"] for r in vision.get("log", [])]
+    rec["prior_looks"] = sum(r.get("stage") == "prior look" for r in vision.get("log", []))
     rec["outcome"] = "success" if rec["success"] else "failure"
     return rec
 
@@ -123,6 +127,12 @@ def aggregate(records: list[dict]) -> dict:
         entry["wall_time_s_p50"] = _p50([r["wall_time_s"] for r in done])
         entry["control_step_us"] = {"p50": _p50([r["step_us"].get("p50") for r in done]),
                                     "p95": _p50([r["step_us"].get("p95") for r in done])}
+        per_image = sorted(1e3 * x for r in done for x in r.get("recognition_s", []))
+        if per_image:  # every image of every run, pooled
+            entry["recognition_ms"] = {"p50": round(statistics.median(per_image), 1),
+                                       "p95": round(per_image[min(len(per_image) - 1, int(0.95 * len(per_image)))], 1),
+                                       "mean": round(statistics.fmean(per_image), 1), "images": len(per_image),
+                                       "accepted_prior_looks": sum(r.get("prior_looks", 0) for r in done)}
         out[robot] = entry
     return out
 
