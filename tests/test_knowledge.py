@@ -564,7 +564,7 @@ def test_talos_spec_is_pandas_plus_exactly_its_balance(reasoner):
     panda = reasoner.spec("open_drawer", robot="panda")
     talos = reasoner.spec("open_drawer", robot="talos")
     balance = {"com_within_front", "com_within_back", "com_within_left", "com_within_right",
-               "pelvis_level_x", "pelvis_level_y", "pelvis_speed_limit", "pelvis_side_speed_limit",
+               "pelvis_level_x", "pelvis_level_y", "pelvis_floor", "pelvis_speed_limit", "pelvis_side_speed_limit",
                "pelvis_vertical_speed_limit", "pelvis_roll_rate_limit", "pelvis_pitch_rate_limit",
                "pelvis_yaw_rate_limit"} | {f"hold_{side}_sole_{what}" for side in ("left", "right")
                                            for what in ("along_x", "along_y", "along_z", "x_vs_up", "y_vs_up", "x_vs_y")}
