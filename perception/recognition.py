@@ -116,9 +116,9 @@ Only a full-resolution search or a close look is accepted (poses from a 320 px i
 ~384 x 288 a third); matching 3–10 ms per search, USAC ~1 ms, the upright fit ~2 ms.  A
 printer within ~2 m is typically found by the coarse search and one close look; a farther
 one, or none, costs the coarse search, the whole query and possibly a close look.  In the
-benchmark (``benchmarks/recognition.py``, 40 views 0.8–3 m) the median :meth:`detect`
-costs 1.06 times one SIFT pass over the whole image (100 ms while SIFT took 94 ms on the
-loaded machine), a printer-free view 1.3 times.
+benchmark (``benchmarks/recognition.py``, 20 views 0.8–3 m, quiet machine) the median
+:meth:`detect` costs 1.01 times one SIFT pass over the whole image (38 ms while SIFT took
+38 ms), a printer-free view 1.6 times; given a prior (tracking), 0.70 times.
 
 A rejected query gives a :class:`Detection` with ``found=False`` and a ``reason`` naming
 the gate of the whole-query search (``"12 inliers < 25"``, ``"not upright: 37.0° tilt >
