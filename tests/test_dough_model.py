@@ -1,0 +1,65 @@
+"""The plastic dough model (sim/dough.py, issue #9): exact volume, a roll lengthens the dough
+along the roll, springback, the model's force, and errors that name the parameter."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from sim.dough import DoughError, DoughModel, DoughParameters
+
+
+def _extent(model: DoughModel, theta: float) -> tuple[float, float]:
+    """The dough's length along e_u = (cos theta, sin theta) and across it (h > 1 mm)."""
+    mask = model.h > 1e-3
+    x, y = model.x[mask], model.y[mask]
+    u = math.cos(theta) * x + math.sin(theta) * y
+    w = -math.sin(theta) * x + math.cos(theta) * y
+    return float(np.ptp(u)), float(np.ptp(w))
+
+
+@pytest.mark.parametrize("theta", [math.pi / 2, math.radians(30.0)])
+def test_rolls_conserve_the_volume_and_lengthen_the_dough_along_the_roll(theta):
+    dough = DoughModel.ellipse(0.20, 0.10, 0.02, yaw=theta - math.pi / 2)  # the minor axis along the roll
+    v0 = dough.volume
+    along0, across0 = _extent(dough, theta)
+    for k in range(3):
+        result = dough.roll((0.0, 0.0), theta, 0.012 - 0.001 * k)
+        assert result.displaced_m3 > 0 and result.steps > 10
+        assert abs(dough.volume - v0) <= 1e-12 * v0
+    along, across = _extent(dough, theta)
+    assert along > along0 + 0.05, (along0, along)     # 0.10 m grew by more than 5 cm
+    assert abs(across - across0) < 0.02, (across0, across)
+
+
+def test_springback_leaves_part_of_the_press():
+    flat = DoughModel.ellipse(0.12, 0.12, 0.02, DoughParameters(springback=0.0))
+    springy = DoughModel.ellipse(0.12, 0.12, 0.02, DoughParameters(springback=0.3))
+    for model in (flat, springy):
+        model.roll((0.0, 0.0), 0.0, 0.010)
+    centre = np.abs(flat.x) + np.abs(flat.y) < 0.01
+    assert np.allclose(flat.h[centre], 0.010, atol=1e-9)  # pressed to the pin
+    assert np.all(springy.h[centre] > 0.0105)              # 30 % of the 10 mm press came back
+
+
+def test_the_force_grows_with_the_press_and_the_flow_stress():
+    shallow = DoughModel.ellipse(0.20, 0.10, 0.02).roll((0.0, 0.0), 0.0, 0.016)
+    deep = DoughModel.ellipse(0.20, 0.10, 0.02).roll((0.0, 0.0), 0.0, 0.010)
+    assert 0 < shallow.mean_force_n < deep.mean_force_n <= deep.peak_force_n
+    stiff = DoughModel.ellipse(0.20, 0.10, 0.02, DoughParameters(flow_stress=4.0e4)).roll((0.0, 0.0), 0.0, 0.010)
+    assert stiff.mean_force_n == pytest.approx(2.0 * deep.mean_force_n, rel=1e-9)
+    above = DoughModel.ellipse(0.20, 0.10, 0.02).roll((0.0, 0.0), 0.0, 0.03)  # the pin above the dough
+    assert above.displaced_m3 == 0.0 and above.steps == 0 and above.peak_force_n == 0.0
+
+
+def test_bad_parameters_and_rolls_are_named():
+    with pytest.raises(DoughError) as err:
+        DoughParameters(springback=1.0, side_spread=-0.1)
+    assert "springback" in str(err.value) and "side_spread" in str(err.value)
+    with pytest.raises(DoughError, match="does not fit"):
+        DoughModel.ellipse(0.6, 0.3, 0.02)
+    with pytest.raises(DoughError, match="pin height"):
+        DoughModel.ellipse(0.2, 0.1, 0.02).roll((0.0, 0.0), 0.0, -0.01)
+    with pytest.raises(DoughError, match="rolled off the grid"):
+        DoughModel.ellipse(0.2, 0.1, 0.04, DoughParameters(extent=0.24)).roll((0.0, 0.0), 0.0, 0.004)
