@@ -129,6 +129,41 @@ class DoughModel:
         h = np.where(r2 < 1.0, thickness * np.sqrt(np.clip(1.0 - r2 ** 3, 0.0, 1.0)), 0.0)
         return cls(h, params)
 
+    @classmethod
+    def from_kb(cls, kb, obj: str = "dough") -> "DoughModel":
+        """The dough ``obj`` of the knowledge base at its start: ``rh:initialShape``
+        ("ellipse"), ``rh:initialMajorAxis``, ``rh:initialMinorAxis``, ``rh:initialThickness``
+        and the material (``rh:cellSize``, ``rh:springback``, ``rh:sideSpread``,
+        ``rh:flowStress``); the grid is 2.5 times the major axis across.  DoughError names
+        the missing or bad fact."""
+        from ontology.kb import RH
+
+        graph = getattr(kb, "graph", kb)
+        name = obj[3:] if obj.startswith("rh:") else obj
+        iri = RH[name]
+
+        def fact(prop: str, default=None):
+            v = graph.value(iri, RH[prop])
+            if v is None:
+                if default is None:
+                    raise DoughError(f"rh:{name} has no rh:{prop} (needed for its height field)")
+                return default
+            try:
+                return float(v.toPython())
+            except (TypeError, ValueError):
+                raise DoughError(f"rh:{name} rh:{prop} is not a number: {v}") from None
+
+        shape = graph.value(iri, RH.initialShape)
+        if shape is None or str(shape) != "ellipse":
+            raise DoughError(f"rh:{name}'s rh:initialShape is {shape!r}; the height field starts from an ellipse")
+        major, minor = fact("initialMajorAxis"), fact("initialMinorAxis")
+        d = DoughParameters()
+        params = DoughParameters(cell=fact("cellSize", d.cell), extent=round(2.5 * major, 6),
+                                 springback=fact("springback", d.springback),
+                                 side_spread=fact("sideSpread", d.side_spread), band=d.band,
+                                 flow_stress=fact("flowStress", d.flow_stress))
+        return cls.ellipse(major, minor, fact("initialThickness"), params)
+
     @property
     def volume(self) -> float:
         """[m³]"""

@@ -63,3 +63,23 @@ def test_bad_parameters_and_rolls_are_named():
         DoughModel.ellipse(0.2, 0.1, 0.02).roll((0.0, 0.0), 0.0, -0.01)
     with pytest.raises(DoughError, match="rolled off the grid"):
         DoughModel.ellipse(0.2, 0.1, 0.04, DoughParameters(extent=0.24)).roll((0.0, 0.0), 0.0, 0.004)
+
+
+def test_the_shipped_dough_comes_from_the_knowledge_base():
+    import rdflib
+
+    from ontology.kb import RH, KnowledgeBase
+
+    kb = KnowledgeBase.load(reason=False)
+    dough = DoughModel.from_kb(kb, "dough")
+    p = dough.params
+    assert (p.cell, p.springback, p.side_spread, p.flow_stress) == (0.002, 0.15, 0.15, 20000.0)
+    volume = float(kb.graph.value(RH.dough, RH.volume).toPython())
+    assert dough.volume == pytest.approx(volume, rel=0.005)  # the KB's 264.4 cm3
+    bare = rdflib.Graph()
+    bare.add((RH.dough, RH.initialShape, rdflib.Literal("ellipse")))
+    with pytest.raises(DoughError, match="rh:dough has no rh:initialMajorAxis"):
+        DoughModel.from_kb(bare, "dough")
+    bare.set((RH.dough, RH.initialShape, rdflib.Literal("star")))
+    with pytest.raises(DoughError, match="starts from an ellipse"):
+        DoughModel.from_kb(bare, "dough")
