@@ -9,16 +9,17 @@ to the far edge, then along -e_u to the other one.  In the dough's grid, cell j 
     u_j = (x_j - c) . e_u          (along the roll)
     w_j = (x_j - c) . e_w          (along the pin, e_w = (-sin theta, cos theta))
 
-and belongs to lane k = round(w_j / cell); only lanes with |w| <= L / 2 are under the pin.
-Each step of a stroke advances the pin by one cell, to u = s.  Under it (s - cell < u <= s
-for +u), a column higher than the pin is pressed down:
+and belongs to lane k = floor(w_j / cell + 1/2); only lanes with |w| <= L / 2 are under the
+pin.  Each step of a stroke advances the pin by one cell, to u = s.  Under it (s - cell/2 <
+u <= s + cell/2), a column higher than the pin is pressed down:
 
     h' = z + r (h - z)             (r = ``springback``: the elastic part comes back)
 
 and its lane's displaced volume dV_k = Σ (h - h') cell² goes ahead of the pin: a fraction
 (1 - q) into lane k and q / 2 into each neighbouring lane (q = ``side_spread``), spread
 evenly over the next ``band`` cells of that lane ahead of the pin (u in (s, s + band]),
-as a column of dV / (n cell²) on each of the n cells.  Every volume taken is put back, so
+as a column of dV / (n cell²) on each of the n cells (a lane of a rotated grid with no cell
+centre in its band gives its share to the nearest lane that has one).  Every volume taken is put back, so
 the total is conserved to round-off.  The displaced material is pressed again at the next
 step and so is carried along the stroke, and beyond the dough's edge it lengthens the
 dough: a roll makes the dough longer along the roll and a little wider.  A stroke ends when
