@@ -94,6 +94,13 @@ class RollResult(NamedTuple):
     peak_force_n: float
 
 
+def _grid(params: DoughParameters) -> tuple[np.ndarray, np.ndarray]:
+    """The cell centres x, y (n x n) of the square grid around the dough's origin."""
+    n = int(round(params.extent / params.cell))
+    c = (np.arange(n) - (n - 1) / 2.0) * params.cell
+    return np.meshgrid(c, c)
+
+
 class DoughModel:
     """The height field ``h`` (n x n, [m]) of a dough centred on the grid (module docstring).
 
@@ -108,8 +115,7 @@ class DoughModel:
         if not np.all(np.isfinite(h)) or np.any(h < 0):
             raise DoughError("heights must be finite and non-negative")
         self.params, self.h = params, h
-        c = (np.arange(n) - (n - 1) / 2.0) * params.cell
-        self.x, self.y = np.meshgrid(c, c)
+        self.x, self.y = _grid(params)
 
     @classmethod
     def ellipse(cls, major: float, minor: float, thickness: float, params: DoughParameters = DoughParameters(),
@@ -121,9 +127,7 @@ class DoughModel:
             raise DoughError(f"need 0 < minor <= major and thickness > 0, got {major}, {minor}, {thickness}")
         if major >= params.extent:
             raise DoughError(f"a {major} m dough does not fit the {params.extent} m grid")
-        n = int(round(params.extent / params.cell))
-        c = (np.arange(n) - (n - 1) / 2.0) * params.cell
-        x, y = np.meshgrid(c, c)
+        x, y = _grid(params)
         ca, sa = math.cos(yaw), math.sin(yaw)
         u, v = ca * x + sa * y, -sa * x + ca * y
         r2 = (u / (major / 2.0)) ** 2 + (v / (minor / 2.0)) ** 2
@@ -137,33 +141,20 @@ class DoughModel:
         and the material (``rh:cellSize``, ``rh:springback``, ``rh:sideSpread``,
         ``rh:flowStress``); the grid is 2.5 times the major axis across.  DoughError names
         the missing or bad fact."""
-        from ontology.kb import RH
+        from sim.model_reader import ModelReader
 
-        graph = getattr(kb, "graph", kb)
         name = obj[3:] if obj.startswith("rh:") else obj
-        iri = RH[name]
-
-        def fact(prop: str, default=None):
-            v = graph.value(iri, RH[prop])
-            if v is None:
-                if default is None:
-                    raise DoughError(f"rh:{name} has no rh:{prop} (needed for its height field)")
-                return default
-            try:
-                return float(v.toPython())
-            except (TypeError, ValueError):
-                raise DoughError(f"rh:{name} rh:{prop} is not a number: {v}") from None
-
-        shape = graph.value(iri, RH.initialShape)
-        if shape is None or str(shape) != "ellipse":
-            raise DoughError(f"rh:{name}'s rh:initialShape is {shape!r}; the height field starts from an ellipse")
-        major, minor = fact("initialMajorAxis"), fact("initialMinorAxis")
+        r = ModelReader(getattr(kb, "graph", kb), name, "Dough", "dough", DoughError, kb=kb)
+        shape = r.text(r.iri, "initialShape")
+        if shape != "ellipse":
+            r.fail(f"rh:{name}'s rh:initialShape is {shape!r}; the height field starts from an ellipse")
+        major, minor = r.number(r.iri, "initialMajorAxis"), r.number(r.iri, "initialMinorAxis")
         d = DoughParameters()
-        params = DoughParameters(cell=fact("cellSize", d.cell), extent=round(2.5 * major, 6),
-                                 springback=fact("springback", d.springback),
-                                 side_spread=fact("sideSpread", d.side_spread), band=d.band,
-                                 flow_stress=fact("flowStress", d.flow_stress))
-        return cls.ellipse(major, minor, fact("initialThickness"), params)
+        params = DoughParameters(cell=r.number(r.iri, "cellSize", d.cell), extent=round(2.5 * major, 6),
+                                 springback=r.number(r.iri, "springback", d.springback),
+                                 side_spread=r.number(r.iri, "sideSpread", d.side_spread), band=d.band,
+                                 flow_stress=r.number(r.iri, "flowStress", d.flow_stress))
+        return cls.ellipse(major, minor, r.number(r.iri, "initialThickness"), params)
 
     @property
     def volume(self) -> float:

@@ -77,6 +77,7 @@ def test_the_shipped_dough_comes_from_the_knowledge_base():
     volume = float(kb.graph.value(RH.dough, RH.volume).toPython())
     assert dough.volume == pytest.approx(volume, rel=0.005)  # the KB's 264.4 cm3
     bare = rdflib.Graph()
+    bare.add((RH.dough, rdflib.RDF.type, RH.Dough))
     bare.add((RH.dough, RH.initialShape, rdflib.Literal("ellipse")))
     with pytest.raises(DoughError, match="rh:dough has no rh:initialMajorAxis"):
         DoughModel.from_kb(bare, "dough")
