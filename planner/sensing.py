@@ -129,6 +129,7 @@ class NearestObstacles:
         # face by face it cost 1.5 ms with 28 faces, five times the controller's step)
         self._centres = np.array([f.centre for f in self.faces], float).reshape(-1, 2)
         self._normals = np.array([f.normal for f in self.faces], float).reshape(-1, 2)
+        self._tangents = np.column_stack((-self._normals[:, 1], self._normals[:, 0]))
         self._half = np.array([f.half_length for f in self.faces], float)
         self._poses = []  # each face's frame: origin on the floor, x its normal, z up
         for c, n2 in zip(self._centres, self._normals):
@@ -142,7 +143,7 @@ class NearestObstacles:
         """(signed distance to each face's plane, distance to each face's segment), (P, F)."""
         from sim.scene import face_distances  # here: sensing does not load the simulation
 
-        return face_distances(points, self._centres, self._normals, self._half)
+        return face_distances(points, self._centres, self._normals, self._half, self._tangents)
 
     def update(self, t: float) -> None:
         corners = np.atleast_2d(np.asarray(self._outline(), float))[:, :2]

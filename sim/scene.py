@@ -125,13 +125,15 @@ def _rz(yaw: float) -> np.ndarray:
 
 
 def face_distances(points: np.ndarray, centres: np.ndarray, normals: np.ndarray,
-                   half_lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                   half_lengths: np.ndarray, tangents: Optional[np.ndarray] = None) -> tuple[np.ndarray, np.ndarray]:
     """Floor distances of points (P, 2) from faces (centres (F, 2), unit outward normals
     (F, 2), half lengths (F,)): (signed distance to each face's plane, positive on its outer
     side; distance to each face's segment), each (P, F).  With d = x - c, tangent
-    t = (-n_y, n_x): signed = d·n, segment = hypot(d·n, max(|d·t| - half, 0))."""
+    t = (-n_y, n_x) (``tangents``, computed when not given): signed = d·n,
+    segment = hypot(d·n, max(|d·t| - half, 0))."""
     d = np.asarray(points, float)[:, None, :2] - centres[None, :, :]
-    tangents = np.column_stack((-normals[:, 1], normals[:, 0]))
+    if tangents is None:
+        tangents = np.column_stack((-normals[:, 1], normals[:, 0]))
     signed = np.einsum("pfi,fi->pf", d, normals)
     excess = np.maximum(np.abs(np.einsum("pfi,fi->pf", d, tangents)) - half_lengths, 0.0)
     return signed, np.hypot(signed, excess)
