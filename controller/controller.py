@@ -170,6 +170,7 @@ class TaskController:
         self.qp = HierarchicalQP(self.n, solver=solver, damping=damping)
         self.qdot_limit = np.asarray(qdot_limit if qdot_limit is not None else kinematics.velocity_limits, float)
         self.force_sensor = force_sensor
+        self._wrench_zero = np.zeros(6)  # the sensor reading a task tares away (Task.tare_force)
         self.task_name: str | None = None
         self._rows: list[_Row] = []
         self._monitors: list[MonitorRuntime | CompositeRuntime] = []
@@ -423,7 +424,7 @@ class TaskController:
         if self._sensor_cache is None:
             frame, wrench = self.force_sensor
             fs = self._frame(frame)
-            self._sensor_cache = (np.linalg.pinv(fs.jacobian, rcond=1e-6), np.asarray(wrench(), float),
+            self._sensor_cache = (np.linalg.pinv(fs.jacobian, rcond=1e-6), np.asarray(wrench(), float) - self._wrench_zero,
                                   fs.position)
         return self._sensor_cache
 
@@ -620,6 +621,11 @@ class TaskController:
         task = self.program.tasks[task_name]
         self.task_name = task_name
         self._t0 = t
+        if task.tare_force and self.force_sensor is not None:  # the reading now is the zero, until the next tare
+            reading = self.force_sensor[1]()
+            if reading is not None:
+                self._wrench_zero = np.asarray(reading, float).copy()
+            self._sensor_cache = None
         self._expr_batch = self._task_batch(task_name)
         self._batch_out = None  # the previous task's batch arrays are in another order
         self._rows, self._monitors, self._blocks = [], [], []

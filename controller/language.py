@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated, Any, Literal, Union
+from typing import Annotated, Any, Literal, Optional, Union
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
@@ -386,6 +386,9 @@ class Task(_Strict):
     auxiliary: list[str] = []
     monitors: list[str] = []
     support: Literal["double", "left", "right"] = "double"
+    # the force sensor's reading when the task starts is its zero from then on (until a
+    # task tares it again): the weight of a tool the hand holds, taken before it touches anything
+    tare_force: bool = False
 
 
 class State(_Strict):
@@ -393,9 +396,12 @@ class State(_Strict):
     timeout: float = Field(gt=0)  # [s] simulated time; raises the event ``timeout``
     transitions: dict[str, str] = Field(min_length=1)  # event → next state
     help: str = Field(default="", max_length=2000)  # the request for help when the run fails here
+    # entered more often than this, the state raises the event ``repeats`` (after its own
+    # monitors' events, as ``timeout``): the bound of a repeated round
+    max_entries: Optional[int] = Field(default=None, ge=1, le=1_000_000)
 
 
-BUILTIN_EVENTS = ("timeout", "fault")
+BUILTIN_EVENTS = ("timeout", "fault", "repeats")
 RESERVED_NAMES = ("t", "state")  # trace.csv's first columns
 
 

@@ -300,11 +300,18 @@ action_verdict(Act, O, R, Name, Missing) :-
     bound_objects(T, O, Objects),
     roles_played(Objects, Played),
     findall(Role, ( feature_role_of(A, Role), \+ ord_memberchk(Role, Played) ), Unbound),
-    findall(C, lacking_requirement(A, R, C), Lacking),
+    findall(C, ( lacking_requirement(A, R, C), \+ scene_provides(Objects, C) ), Lacking),
     findall(Len-Chain, missing_chain(T, O, R, A, Lacking, Unbound, Len, Chain), LCs),
     shortest_per_end(LCs, Explained),
     unexplained(O, R, A, Lacking, Unbound, Explained, Rest),
     append(Explained, Rest, Missing).
+
+%!  scene_provides(+Objects, +Cap) is semidet.
+%   One of the task's objects brings what gives Cap: a camera fixed above a table
+%   (rh:overheadCamera) gives Vision whatever robot works there.
+scene_provides(Objects, C) :-
+    member(O, Objects), triple(O, rh:overheadCamera, Cam),
+    triple(C, rh:providedByComponent, K), triple(Cam, rdf:type, K), !.
 
 missing_chain(_T, _O, R, A, Lacking, _Unbound, Len, Chain) :-
     member(C, Lacking),
@@ -742,13 +749,20 @@ spec_program(Act, O, Only, json([robohow=1, name=Name, description=Desc,
         % a repeated task loops over its own actions, not over what the placement put first
         own_activity(Act, OwnAct),
         primitive_actions(Act, All), primitive_actions(OwnAct, Own), length(All, LA), length(Own, LO),
-        First is LA - LO + 1
+        % the round starts at the task's rh:repeatFrom action (what comes before runs once),
+        % else at its own first action
+        (   triple(T, rh:repeatFrom, RA), nth1(J, Steps, _-RA) -> First = J
+        ;   First is LA - LO + 1
+        )
     ;   primitive_action(Act, Only, A1), Steps = [Only-A1], Repeat = none, First = 1,
         atomic_list_concat([TN, '_', Only], Name)
     ),
     length(Steps, NSteps),
     findall(step(I, N, A), nth1(I, Steps, N-A), Indexed),
-    foldl(step_entries(Scene, NSteps, Repeat-First, Indexed), Indexed,
+    % a repeated round runs at most rh:maxRepeats times: its first state, entered once more,
+    % raises repeats (after its monitors: a round that reached the goal still succeeds)
+    (   Repeat \== none, lit(T, rh:maxRepeats, MR) -> MaxEntries is MR + 1 ; MaxEntries = none ),
+    foldl(step_entries(Scene, NSteps, Repeat-First-MaxEntries, Indexed), Indexed,
           acc([], [], [], [], []), acc(ExprNodes, ConsL, MonsL, TasksL, StatesL)),
     list_to_set(ExprNodes, ExprSet),
     foldl(add_expression(Objects), ExprSet, []-[], ExprPairs-PrimPairs),
@@ -778,7 +792,7 @@ dedup_pairs([K-V|Ps], Seen, Out) :-
 template_part(Tpl, Tpl).
 template_part(Tpl, Part) :- triple(Tpl, rh:includesTemplate, Part).
 
-step_entries(Scene, NSteps, Repeat-First, Indexed, step(I, TaskName, A),
+step_entries(Scene, NSteps, Repeat-First-MaxEntries, Indexed, step(I, TaskName, A),
              acc(E0, C0, M0, T0, S0), acc(E, C, M, [TaskName=TaskJ|T0], [StateName=StateJ|S0])) :-
     action_template(A, Tpl),
     findall(X, ( template_part(Tpl, T), triple(T, rh:hasConstraint, X) ), Cs0), sorted_by_order(Cs0, Cs),
@@ -801,7 +815,9 @@ step_entries(Scene, NSteps, Repeat-First, Indexed, step(I, TaskName, A),
     % what a legged robot stands on in this state (the platform's balance follows it)
     (   triple(Tpl, rh:supportPhase, Ph), lang_name(Ph, PhN), PhN \== double
     ->  Support = [support=PhN] ; Support = [] ),
-    append([Levels, [monitors=MonNames], Support], TaskFields), TaskJ = json(TaskFields),
+    % the force sensor's reading at the task's start is its zero (a held tool's weight)
+    ( lit(Tpl, rh:taresForceSensor, true) -> Tare = [tare_force= @(true)] ; Tare = [] ),
+    append([Levels, [monitors=MonNames], Support, Tare], TaskFields), TaskJ = json(TaskFields),
     % the state: next state on proceed, failure on fail, success on finish
     format(atom(StateName), 'S.~d', [I]),
     (   I < NSteps -> I1 is I + 1, format(atom(Next), 'S.~d', [I1])
@@ -809,13 +825,19 @@ step_entries(Scene, NSteps, Repeat-First, Indexed, step(I, TaskName, A),
     ;   Next = success ),
     findall(Ev=To,
             ( member(X, Ms), lit(X, rh:event, Ev), monitor_target(X, A, Next, NSteps, Indexed, To) ),
-            Transitions),
+            Transitions0),
+    (   MaxEntries \== none, I =:= First
+    ->  append(Transitions0, [repeats=failure], Transitions), Bound = [max_entries=MaxEntries]
+    ;   Transitions = Transitions0, Bound = []
+    ),
     lit(A, rh:timeout, Timeout),
     (   lit(A, rh:helpRequest, H0)  % what to ask when the state fails, {object} named
-    ->  atomic_list_concat(HParts, '{object}', H0), atomic_list_concat(HParts, Scene, Help),
-        StateJ = json([task=TaskName, timeout=Timeout, transitions=json(Transitions), help=Help])
-    ;   StateJ = json([task=TaskName, timeout=Timeout, transitions=json(Transitions)])
-    ).
+    ->  atomic_list_concat(HParts, '{object}', H0), atomic_list_concat(HParts, Scene, Help0),
+        Help = [help=Help0]
+    ;   Help = []
+    ),
+    append([[task=TaskName, timeout=Timeout, transitions=json(Transitions)], Help, Bound], StateFields),
+    StateJ = json(StateFields).
 
 spec_json(TaskN, ObjN, JSON) :- spec_json(TaskN, ObjN, '', JSON).
 

@@ -31,7 +31,7 @@ import numpy as np
 
 from .camera import CameraIntrinsics, Pose
 
-__all__ = ["DoughMeasurement", "measure_outline", "DoughVisionError"]
+__all__ = ["DoughMeasurement", "measure_outline", "fit_outline", "DoughVisionError"]
 
 
 class DoughVisionError(ValueError):
@@ -51,11 +51,16 @@ class DoughMeasurement(NamedTuple):
 
 
 def measure_outline(rgb: np.ndarray, intrinsics: CameraIntrinsics, camera_pose: Pose, plane_height: float,
-                    *, min_pixels: int = 20, min_contrast: int = 20) -> Optional[DoughMeasurement]:
+                    *, min_pixels: int = 20, min_contrast: int = 20,
+                    occluders: Optional[np.ndarray] = None, margin_px: int = 2) -> Optional[DoughMeasurement]:
     """The dough's ellipse on the plane z = ``plane_height`` (module docstring), or None when
     the image shows no region of at least ``min_pixels`` contour points, has less than
     ``min_contrast`` levels between its darkest and lightest pixel, or the region touches
-    the image's edge (the outline is not all in view)."""
+    the image's edge (the outline is not all in view).
+
+    ``occluders`` (bool, H x W) are the pixels the robot's own body covers (what a robot
+    knows from its model and joints, a self-filter): they are no dough, and a region that
+    comes within ``margin_px`` of one may be cut by it, so there is no measurement (None)."""
     a = np.asarray(rgb)
     if a.dtype != np.uint8 or a.ndim != 3 or a.shape[2] not in (3, 4):
         raise DoughVisionError(f"the image must be uint8 (H, W, 3) RGB, got dtype {a.dtype} shape {a.shape}")
@@ -66,13 +71,26 @@ def measure_outline(rgb: np.ndarray, intrinsics: CameraIntrinsics, camera_pose: 
     if int(value.max()) - int(value.min()) < min_contrast:
         return None  # one colour only: nothing to tell apart
     _, mask = cv2.threshold(value, 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
+    if occluders is not None:
+        occ = np.asarray(occluders, dtype=bool)
+        if occ.shape != mask.shape:
+            raise DoughVisionError(f"the occluder mask is {occ.shape[1]} x {occ.shape[0]} px, the image "
+                                   f"{mask.shape[1]} x {mask.shape[0]}")
+        mask[occ] = 0
     mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
     contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     if not contours:
         return None
-    contour = max(contours, key=cv2.contourArea).reshape(-1, 2).astype(float)
+    largest = max(contours, key=cv2.contourArea)
+    contour = largest.reshape(-1, 2).astype(float)
     if len(contour) < max(5, min_pixels):
         return None
+    if occluders is not None and occ.any():
+        region = np.zeros(mask.shape, np.uint8)
+        cv2.drawContours(region, [largest], -1, 255, thickness=cv2.FILLED)
+        grown = cv2.dilate(region, np.ones((2 * margin_px + 1, 2 * margin_px + 1), np.uint8))
+        if np.any(occ & (grown > 0)):
+            return None  # the robot is in front of (or beside) the outline: it may cut it
     if contour[:, 0].min() <= 0 or contour[:, 1].min() <= 0 or contour[:, 0].max() >= intrinsics.width - 1 \
             or contour[:, 1].max() >= intrinsics.height - 1:
         return None  # cut by the image's edge: not the whole outline
@@ -84,18 +102,28 @@ def measure_outline(rgb: np.ndarray, intrinsics: CameraIntrinsics, camera_pose: 
         raise DoughVisionError("the camera does not look down onto the plane at every outline pixel")
     t = (plane_height - c[2]) / rays[:, 2]
     on_plane = c[None, :2] + rays[:, :2] * t[:, None]
-    (cx, cy), (d1, d2), angle_deg = cv2.fitEllipse(on_plane.astype(np.float32))
     # half a pixel lost on each side: one pixel on the plane at the dough's distance
-    centre = np.array([cx, cy])
-    distance = float(np.linalg.norm(np.append(centre, plane_height) - c))
-    pixel = distance / intrinsics.fx
-    major, minor = max(d1, d2) + pixel, min(d1, d2) + pixel
+    (cx, cy), _, _ = cv2.fitEllipse(on_plane.astype(np.float32))
+    pixel = float(np.linalg.norm(np.array([cx, cy, plane_height]) - c)) / intrinsics.fx
+    return fit_outline(on_plane, pixel, pixels=len(contour))
+
+
+def fit_outline(points: np.ndarray, spacing: float, *, pixels: Optional[int] = None) -> DoughMeasurement:
+    """The ellipse of an outline's points (N, 2) [m] on the plane, each axis lengthened by
+    ``spacing`` (the contour runs through the centres of the boundary pixels or cells, half
+    a spacing inside on every side).  The simulation's truth fits the height field's
+    outline with it, as the camera's is fitted (``sim.dough``)."""
+    pts = np.asarray(points, dtype=np.float32).reshape(-1, 2)
+    if len(pts) < 5:
+        raise DoughVisionError(f"an ellipse needs at least 5 outline points, got {len(pts)}")
+    (cx, cy), (d1, d2), angle_deg = cv2.fitEllipse(pts)
+    major, minor = max(d1, d2) + spacing, min(d1, d2) + spacing
     axis_angle = math.radians(angle_deg) + (0.0 if d1 >= d2 else math.pi / 2)
     orientation = math.atan2(math.sin(axis_angle), math.cos(axis_angle))
     if orientation <= -math.pi / 2:
         orientation += math.pi
     elif orientation > math.pi / 2:
         orientation -= math.pi
-    area = float(cv2.contourArea(on_plane.astype(np.float32)))
-    return DoughMeasurement(centre, float(major), float(minor), orientation, area, float(minor / major),
-                            len(contour))
+    area = float(cv2.contourArea(pts))
+    return DoughMeasurement(np.array([cx, cy]), float(major), float(minor), orientation, area, float(minor / major),
+                            len(pts) if pixels is None else int(pixels))

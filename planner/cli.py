@@ -40,7 +40,7 @@ def cmd_schema(args) -> int:
 def cmd_run(args) -> int:
     from planner import outputs
     from planner.kb_cli import open_reasoner
-    from planner.plan import NO_DRY_RUN_IN_A_ROOM, dry_run_of, resolve_run
+    from planner.plan import dry_run_of, no_dry_run, resolve_run
     from planner.runner import RunConfig, RunError, simulate
 
     reasoner = open_reasoner(args)
@@ -56,8 +56,9 @@ def cmd_run(args) -> int:
         _err(problem)
         return EXIT_BAD_INPUT
     dry = None
-    if args.placement == "in_room":
-        _err(NO_DRY_RUN_IN_A_ROOM)
+    skipped = no_dry_run(plan, args.placement)
+    if skipped:
+        _err(skipped)
     elif not args.no_feasibility_check:  # the geometry before the physics (planner.dry_run)
         try:
             dry = dry_run_of(plan, seed=args.seed, placement=args.placement, solver=args.solver)

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import math
 import sys
+
+import numpy as np
 from dataclasses import dataclass, field
 from typing import Optional
 
@@ -17,7 +19,7 @@ from planner.console import EXIT_BAD_INPUT, EXIT_FAILED, CommandError
 from planner.console import err as _note
 from planner.console import report_program_errors
 
-__all__ = ["RunPlan", "WorldGoal", "GoalCondition", "GeometricAnswer", "resolve_run", "kb_plan", "dry_run_of", "geometric_answer", "NO_DRY_RUN_IN_A_ROOM",
+__all__ = ["RunPlan", "WorldGoal", "GoalCondition", "GeometricAnswer", "resolve_run", "kb_plan", "dry_run_of", "geometric_answer", "NO_DRY_RUN_IN_A_ROOM", "no_dry_run",
            "world_goal", "OBJECT_SIDE"]
 
 #: ends of explanation chains about the object (what the physics will need of it): no
@@ -185,6 +187,14 @@ def kb_plan(reasoner, task: str, *, obj: str, robot: str, placement: str, part: 
         model = kind.model_from_kb(kb, obj)
     except UnbuildableObjectError as exc:
         raise CommandError(f"cannot simulate {obj}: {exc}") from None
+    models, kinds = [model], [kind]
+    for other in used_objects(kb, task):  # the task's tools and supports (rh:usesObject)
+        try:
+            other_kind = kind_for(kb, other)
+            models.append(other_kind.model_from_kb(kb, other))
+            kinds.append(other_kind)
+        except UnbuildableObjectError as exc:
+            raise CommandError(f"cannot simulate {other}, which {task} uses: {exc}") from None
     try:
         if program is None:  # the emitted program has the platform's safety constraints
             data = reasoner.spec(task, robot=robot, obj=obj, check=False, placement=placement, part=part)
@@ -201,10 +211,17 @@ def kb_plan(reasoner, task: str, *, obj: str, robot: str, placement: str, part: 
     judged = program_source == "knowledge base" or program.name == task
     notes = [] if judged else [f"the program {program.name!r} is not {task}: the world does not judge {task}'s goal"]
     return RunPlan(task=task, object=obj, program=program, program_source=program_source, program_data=data,
-                   feasibility=feasibility.to_json(), platform=platform, models=[model], kinds=[kind],
+                   feasibility=feasibility.to_json(), platform=platform, models=models, kinds=kinds,
                    anchor_role=_placement_role(kb, task), part=link,
                    goal=world_goal(kb, task, model, link) if judged else None, notes=notes, room=room,
                    sources=sources)
+
+
+def used_objects(kb, task: str) -> list[str]:
+    """The objects ``task`` uses besides the one it acts on (rh:usesObject), by name."""
+    from ontology.kb import RH
+
+    return sorted(kb.name(o) for o in kb.graph.objects(RH[task], RH.usesObject))
 
 
 def room_setting(kb, task: str, platform):
@@ -235,10 +252,14 @@ def room_setting(kb, task: str, platform):
 def perception_sources(kb, program, platform, model, obj: str) -> list:
     """The perception sources the program needs: model-based recognition of ``obj`` when a
     monitor reads ``<object>/detected`` (the robot's camera, the object's recognition model
-    from the knowledge base).  CommandError when the robot has no camera or the object no
-    recognition model."""
+    from the knowledge base); the outline of a dough when one reads ``<object>/clear_views``
+    (the camera above its support, :func:`dough_vision_source`).  CommandError when the
+    robot has no camera or the object no recognition model."""
+    watched = {m.variable for m in program.monitors.values() if m.type == "external"}
+    if f"{model.scene_name}/clear_views" in watched:
+        return [dough_vision_source(kb, model, obj)]
     wanted = f"{model.scene_name}/detected"
-    if not any(m.type == "external" and m.variable == wanted for m in program.monitors.values()):
+    if wanted not in watched:
         return []
     from perception.recognition import PlanarModel, PlanarRecogniser, RecognitionModelError
     from perception.source import camera_intrinsics
@@ -253,6 +274,54 @@ def perception_sources(kb, program, platform, model, obj: str) -> list:
     recogniser = PlanarRecogniser(recognition_model, camera_intrinsics(platform.camera))
     return [_recognition_factory(model.scene_name, recogniser, platform.camera,
                                  _refine_within(kb, obj, program, f"{model.scene_name}/estimate_range"))]
+
+
+def dough_vision_source(kb, model, obj: str):
+    """f(scene, truth) -> DoughVisionSource: the camera above the support the dough rests on
+    (its support's rh:overheadCamera: rh:x, rh:y, rh:z from the work spot, looking straight
+    down, image up away from the robot), the dough's known rh:volume.  CommandError when the
+    knowledge base lacks one of them."""
+    from ontology.kb import RH
+    from perception.camera import CameraIntrinsics
+    from sim.model_reader import ModelReader
+
+    g = kb.graph
+    support = RH[model.support]
+    camera = g.value(support, RH.overheadCamera)
+    if camera is None:
+        raise CommandError(f"the program watches {model.scene_name}/clear_views, but {model.support} has no "
+                           "rh:overheadCamera to see the dough with")
+    r = ModelReader(g, kb.name(camera), "Camera", "camera", CommandError, kb=kb)
+    offset = np.array(r.vec(r.iri, ("x", "y", "z")), float)
+    w, h, vfov = r.number(r.iri, "imageWidth"), r.number(r.iri, "imageHeight"), r.number(r.iri, "verticalFieldOfView")
+    if not (offset[2] > 0 and 16 <= w <= 4096 and 16 <= h <= 4096 and 0.05 < vfov < 3.0):
+        raise CommandError(f"{kb.name(camera)}: needs rh:z > 0 above the top, rh:imageWidth and rh:imageHeight "
+                           f"in 16-4096 px and rh:verticalFieldOfView in (0.05, 3) rad")
+    intrinsics = CameraIntrinsics.from_vertical_fov(int(w), int(h), float(vfov))
+    volume = r.number(RH[obj[3:] if obj.startswith("rh:") else obj], "volume", math.nan)
+    # looking down: optical z = -world z, image down (y) = -world x, image right (x) = -world y
+    rotation = np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+
+    def make(scene, truth):
+        from perception.camera import Pose
+        from perception.dough_source import DoughVisionSource
+        from sim.camera import render_with_bodies
+
+        body = scene.objects[model.scene_name]
+        pose = Pose.of(body.centre + offset, rotation)
+        own = [scene.robot.id] + [o.id for o in scene.objects.values() if getattr(o.model, "free_body", False)]
+
+        def render():
+            rgb, bodies = render_with_bodies(scene.world.client, pose.position, pose.rotation, intrinsics, shadow=False)
+            return rgb, np.isin(bodies & 0xFFFFFF, own) & (bodies >= 0)
+
+        def outline():
+            o = body.outline()
+            return {"major": o.major, "minor": o.minor, "circularity": o.circularity}
+
+        return DoughVisionSource(model.scene_name, intrinsics, pose, render, table_height=float(body.centre[2]),
+                                 volume=volume if volume > 0 else body.v0, truth=outline)
+    return make
 
 
 def _refine_within(kb, obj: str, program, variable: str) -> float:
@@ -301,6 +370,15 @@ def _recognition_factory(scene_name: str, recogniser, camera, refine_within: flo
 
 #: why an in_room placement has no kinematic dry run
 NO_DRY_RUN_IN_A_ROOM = "no dry run in a room: the robot must find the object before its geometry can be checked"
+
+
+def no_dry_run(plan: RunPlan, placement: str) -> str:
+    """Why the plan's scene has no kinematic dry run ('' when it has one): a room (the
+    robot must find the object first), or an object kind that says so (``no_dry_run``:
+    a dough, whose shape and rolling force only the physics and the camera give)."""
+    if placement == "in_room":
+        return NO_DRY_RUN_IN_A_ROOM
+    return getattr(plan.kinds[0], "no_dry_run", "") if plan.kinds else ""
 
 
 def dry_run_of(plan: RunPlan, *, seed: int, placement: str, solver: str = "daqp"):
@@ -379,6 +457,9 @@ def geometric_answer(reasoner, args, feasibility) -> GeometricAnswer:
                        feasibility=feasibility)
     except CommandError as exc:
         return GeometricAnswer(seed, args.placement, skipped=str(exc))
+    skipped = no_dry_run(plan, args.placement)
+    if skipped:
+        return GeometricAnswer(seed, args.placement, skipped=skipped)
     try:
         return GeometricAnswer(seed, args.placement, dry_run=dry_run_of(plan, seed=seed, placement=args.placement))
     except RunError as exc:

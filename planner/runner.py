@@ -346,7 +346,8 @@ def simulate(program: Program, platform, models: Sequence, cfg: RunConfig, *, ki
         recorders = [trace] + ([VideoRecorder(scene)] if cfg.video else [])
         result = run_loop(program, platform, scene, sensing, recorders, cfg, say=say)
         result.trace_header, result.trace = trace.header, trace.rows
-        result.sensing = {s.name: s.summary() for s in all_sources if hasattr(s, "summary")}
+        summaries = {s.name: s.summary() for s in all_sources if hasattr(s, "summary")}
+        result.sensing = {name: summary for name, summary in summaries.items() if summary}
         if cfg.video:
             result.frames = recorders[1].finish()
         return result

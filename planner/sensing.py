@@ -73,6 +73,11 @@ class SceneTruth:
     def object_poses(self) -> Mapping[str, Pose]:
         return {name: body.link_pose(body.model.root) for name, body in self.scene.objects.items()}
 
+    def summary(self) -> dict:
+        """What the objects record of themselves for summary.json (a dough: its rolls and
+        its shape at the end), by object; objects that record nothing are left out."""
+        return {name: body.summary() for name, body in sorted(self.scene.objects.items()) if hasattr(body, "summary")}
+
 
 class OffsetSource:
     """Reports one object displaced by a fixed offset from where it is (a biased pose

@@ -2,7 +2,10 @@
 
 Each running state has a timeout [s]; when it expires the event ``timeout`` is raised, and a
 state that does not say where ``timeout`` goes ends in the program's first failure state.
-A controller ``fault`` that a state does not handle does the same.
+A controller ``fault`` that a state does not handle does the same.  A state entered more
+often than its ``max_entries`` raises ``repeats`` at every step (after its monitors'
+events: a round that has just reached its goal still ends in success), and ends in the
+first failure state unless it says where ``repeats`` goes.
 """
 from __future__ import annotations
 
@@ -28,6 +31,7 @@ class StateMachine:
         self.state = program.initial
         self.entered_at = 0.0
         self.transitions: list[Transition] = []
+        self.entries: dict[str, int] = {self.state: 1}
 
     @property
     def finished(self) -> bool:
@@ -70,18 +74,21 @@ class StateMachine:
         events = list(events)
         if t - self.entered_at >= state.timeout:
             events.append("timeout")
+        if state.max_entries is not None and self.entries.get(self.state, 0) > state.max_entries:
+            events.append("repeats")
         return self._take(t, events)
 
     def _take(self, t: float, events: list[str]) -> Transition | None:
         state = self.program.states[self.state]
         for event in events:
             target = state.transitions.get(event)
-            if target is None and event in ("timeout", "fault"):
+            if target is None and event in ("timeout", "fault", "repeats"):
                 target = self.program.failure[0]
             if target is not None:
                 tr = Transition(t, self.state, target, event)
                 self.transitions.append(tr)
                 self.state = target
                 self.entered_at = t
+                self.entries[target] = self.entries.get(target, 0) + 1
                 return tr
         return None

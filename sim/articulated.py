@@ -83,6 +83,7 @@ class LinkModel:
     shapes: Tuple[ShapeModel, ...] = ()
     mass: Optional[float] = None
     friction: Optional[float] = None
+    rolling_friction: Optional[float] = None  # [m] (rh:rollingFriction): a round body comes to rest
 
 
 @dataclass(frozen=True)
@@ -133,6 +134,7 @@ class ArticulatedModel:
     features: Tuple[FeatureModel, ...] = ()
     support_height: float = 0.0
     default_part: Optional[str] = None  # the link tasks act on (rh:defaultPart)
+    free_body: bool = False  # a loose object (rh:freeBody: a tool), not fixed in place
 
     @classmethod
     def from_kb(cls, kb, obj: str) -> "ArticulatedModel":
@@ -312,9 +314,10 @@ class _Reader(ModelReader):
                 self.fail(f"rh:{self.local(node)} has no rh:linkName")
             names[node] = name
             links.append(LinkModel(name, tuple(self.shape(s) for s in sorted(g.objects(node, RH.hasShape), key=str)),
-                                   self.number(node, "mass", math.nan), self.number(node, "friction", math.nan)))
-        links = [LinkModel(l.name, l.shapes, None if math.isnan(l.mass) else l.mass,
-                           None if math.isnan(l.friction) else l.friction) for l in links]
+                                   self.number(node, "mass", math.nan), self.number(node, "friction", math.nan),
+                                   self.number(node, "rollingFriction", math.nan)))
+        links = [LinkModel(l.name, l.shapes, *(None if math.isnan(v) else v
+                                               for v in (l.mass, l.friction, l.rolling_friction))) for l in links]
         if not any(l.shapes for l in links):
             self.fail("its links have no geometry (rh:hasShape): the simulation cannot build it")
         joints = []
@@ -338,6 +341,15 @@ class _Reader(ModelReader):
                     self.fail(f"the joints make a cycle through link {name} (not connected to the root)")
                 seen.add(name)
                 name = parent_of[name]
+        features = self.features(names)
+        default = g.value(self.iri, RH.defaultPart)
+        return cls(name=self.obj, scene_name=scene, root=names[root], links=tuple(links), joints=tuple(joints),
+                   features=features, support_height=self.number(self.iri, "supportHeight", 0.0),
+                   default_part=names.get(default), free_body=self.flag(self.iri, "freeBody"))
+
+    def features(self, names: Mapping) -> Tuple[FeatureModel, ...]:
+        """The object's features located in its links (``names``: link node -> link name)."""
+        g, RH = self.g, self.RH
         features = []
         for node in sorted(set(g.objects(self.iri, RH.hasFeature)), key=str):
             role, link = g.value(node, RH.hasRole), g.value(node, RH.locatedIn)
@@ -351,10 +363,7 @@ class _Reader(ModelReader):
             features.append(FeatureModel(self.local(node), self.local(role), names[link], kind,
                                          self.vec(node, ("x", "y", "z")), self.vec(node, ("dx", "dy", "dz")),
                                          names.get(part)))
-        default = g.value(self.iri, RH.defaultPart)
-        return cls(name=self.obj, scene_name=scene, root=names[root], links=tuple(links), joints=tuple(joints),
-                   features=tuple(features), support_height=self.number(self.iri, "supportHeight", 0.0),
-                   default_part=names.get(default))
+        return tuple(features)
 
     def shape(self, node) -> ShapeModel:
         xyz, rpy = self.vec(node, ("x", "y", "z")), self.vec(node, ("roll", "pitch", "yaw"))
@@ -461,6 +470,9 @@ class SimObject:
         for link in model.links:
             if link.friction is not None:
                 p.changeDynamics(self.id, self.links[link.name], lateralFriction=link.friction, physicsClientId=cid)
+            if link.rolling_friction is not None:
+                p.changeDynamics(self.id, self.links[link.name], rollingFriction=link.rolling_friction,
+                                 spinningFriction=link.rolling_friction, physicsClientId=cid)
         for j in self.movable:
             self.set_resistance(j.name, j.resistance)
         for link in model.links:
@@ -551,13 +563,14 @@ class SimObject:
 
 
 def load_articulated(world: World, model: ArticulatedModel, *, position: Sequence[float], yaw: float) -> SimObject:
-    """Load ``model`` with a fixed base, its root at world ``position`` [m] turned by ``yaw``."""
+    """Load ``model`` with its root at world ``position`` [m] turned by ``yaw``: fixed in
+    place, or as a free body (``model.free_body``: a tool that can be picked up)."""
     fd, path = tempfile.mkstemp(prefix=f"robohow_{model.scene_name}_", suffix=".urdf")
     try:
         with os.fdopen(fd, "w") as f:
             f.write(model.to_urdf())
         orn = p.getQuaternionFromEuler([0.0, 0.0, float(yaw)])
-        body = world.load_urdf(path, position=position, orientation=orn, fixed_base=True,
+        body = world.load_urdf(path, position=position, orientation=orn, fixed_base=not model.free_body,
                                flags=p.URDF_USE_INERTIA_FROM_FILE)
     finally:
         os.unlink(path)

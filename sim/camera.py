@@ -57,7 +57,7 @@ with _quiet(stderr=True):
 
 from perception.camera import CameraGeometryError, CameraIntrinsics  # noqa: E402
 
-__all__ = ["render", "view_matrix", "projection_matrix", "housing_links", "TINY_RENDERER_PIXEL_OFFSET",
+__all__ = ["render", "render_with_bodies", "view_matrix", "projection_matrix", "housing_links", "TINY_RENDERER_PIXEL_OFFSET",
            "HOUSING_RADIUS"]
 
 #: (du, dv) [px]: where TinyRenderer samples a pixel relative to OpenCV's pixel centre
@@ -172,6 +172,17 @@ def render(client_id: int, position: Sequence[float], rotation, intrinsics: Came
     a furnished room (2-core machine); the time grows with the pixels covered.  The
     ``hidden`` links (the camera's housing: :func:`housing_links`) are not drawn.
     """
+    return render_with_bodies(client_id, position, rotation, intrinsics, near, far, light_direction=light_direction,
+                              shadow=shadow, hidden=hidden)[0]
+
+
+def render_with_bodies(client_id: int, position: Sequence[float], rotation, intrinsics: CameraIntrinsics,
+                       near: float = 0.05, far: float = 20.0, *,
+                       light_direction: Optional[Sequence[float]] = None, shadow: bool = True,
+                       hidden: Sequence[BodyLink] = ()) -> Tuple[np.ndarray, np.ndarray]:
+    """:func:`render`'s image and, (H, W) int, the body id seen at each pixel (-1: none).
+    The ids are for what a robot knows of its own body (a self-filter draws the robot's
+    model where its joints put it), never for finding objects."""
     W, H = int(intrinsics.width), int(intrinsics.height)
     V = view_matrix(position, rotation)
     P = projection_matrix(intrinsics, near, far)
@@ -179,8 +190,8 @@ def render(client_id: int, position: Sequence[float], rotation, intrinsics: Came
     if light_direction is not None:
         kwargs["lightDirection"] = [float(v) for v in light_direction]
     with _invisible(client_id, hidden):
-        _, _, rgba, _, _ = p.getCameraImage(
+        _, _, rgba, _, seg = p.getCameraImage(
             W, H, V.T.ravel().tolist(), P.T.ravel().tolist(), renderer=p.ER_TINY_RENDERER,
             shadow=int(bool(shadow)), physicsClientId=int(client_id), **kwargs)
     img = np.asarray(rgba, dtype=np.uint8).reshape(H, W, 4)
-    return np.ascontiguousarray(img[:, :, :3])
+    return np.ascontiguousarray(img[:, :, :3]), np.asarray(seg, dtype=np.int64).reshape(H, W)

@@ -184,6 +184,10 @@ class PlatformModel:
     # [Hz] on one sole (rh:singleSupportPhysicsRate; from_kb defaults it to physics_rate,
     # None in a model built by hand means the same)
     single_support_physics_rate: Optional[float] = None
+    # where a surface the robot works on tool-down lies in its base frame (rh:workSurfaceRegion;
+    # x, y: the work spot; z: the surface's height): a fixed base is mounted so, a base that
+    # stands on the floor must find the surface at that height
+    work_surface: Optional[Region] = None
 
     def physics_rate_for(self, support: str) -> float:
         """The physics rate [Hz] while the robot stands on ``support`` (a task's field:
@@ -353,6 +357,8 @@ class _PlatformReader(ModelReader):
         if region is not None:
             reach = self.region(region)
             frames["reach"] = FrameOffset(base_link, reach.centre)
+        work = g.value(iri, RH.workSurfaceRegion)
+        work_surface = self.region(work) if work is not None else None
         footprint = g.value(iri, RH.baseFootprint)
         if footprint is not None:  # its corners keep clear of obstacles: front left, front right, back right, back left
             box = self.region(footprint)
@@ -388,7 +394,7 @@ class _PlatformReader(ModelReader):
             velocity_scale=self.number(iri, "velocityScale", 0.5), reach=reach,
             control_defaults=_ro(defaults), joint_drive=drive, feet=tuple(feet), drive_force=drive_force,
             erd_robots=robots, collision_free_links=free, camera=camera, physics_rate=rate,
-            single_support_physics_rate=single)
+            single_support_physics_rate=single, work_surface=work_surface)
 
     def pairs(self, node, prop: str, urdf: Urdf) -> dict[str, float]:
         text = self.text(node, prop) or ""

@@ -22,6 +22,10 @@ Placement (:func:`build_scene`) belongs to the scene, not to the robot or the ob
   object on one of its supports, the robot near the centre with the object out of its
   camera's view; the robot must search for it first.
 
+A kind may bring a setting of its own (``build_setting``): then it builds the whole scene
+from the task's objects (the dough on its table with the rolling pin beside it,
+:mod:`sim.dough_scene`).
+
 Same seed, same scene.
 """
 from __future__ import annotations
@@ -85,6 +89,15 @@ def register_kind(kind: ObjectKind) -> None:
 
 
 register_kind(ArticulatedKind())
+
+
+def _register_shipped_kinds() -> None:
+    from .dough_scene import DoughKind
+
+    register_kind(DoughKind())
+
+
+_register_shipped_kinds()
 
 
 def kind_for(kb, obj: str) -> ObjectKind:
@@ -293,11 +306,14 @@ def build_scene(world: World, platform: PlatformModel, models: Sequence, *, seed
         raise PlacementError(f"unknown placement {placement!r} (known: {', '.join(PLACEMENTS)})")
     if not models:
         raise PlacementError("no object to place")
+    kind = kinds[0] if kinds else _KINDS["Object"]
+    build_setting = getattr(kind, "build_setting", None)
+    if build_setting is not None:  # a kind that brings its own setting (a dough on its table)
+        return build_setting(world, platform, models, kinds, seed=int(seed), placement=placement)
     if len(models) > 1:
         raise UnbuildableObjectError("the scene places the task's own object only; the task binds "
                                      f"{len(models) - 1} more object(s), which have no placement yet")
     model = models[0]
-    kind = kinds[0] if kinds else _KINDS["Object"]
     rng = np.random.default_rng(int(seed))
     anchor_local = model.feature_position(anchor_role, part)
     if anchor_local is None:

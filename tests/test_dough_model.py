@@ -73,7 +73,7 @@ def test_the_shipped_dough_comes_from_the_knowledge_base():
     kb = KnowledgeBase.load(reason=False)
     dough = DoughModel.from_kb(kb, "dough")
     p = dough.params
-    assert (p.cell, p.springback, p.side_spread, p.flow_stress) == (0.002, 0.15, 0.15, 20000.0)
+    assert (p.cell, p.springback, p.side_spread, p.flow_stress) == (0.002, 0.15, 0.15, 10000.0)
     volume = float(kb.graph.value(RH.dough, RH.volume).toPython())
     assert dough.volume == pytest.approx(volume, rel=0.005)  # the KB's 264.4 cm3
     bare = rdflib.Graph()
@@ -84,3 +84,51 @@ def test_the_shipped_dough_comes_from_the_knowledge_base():
     bare.set((RH.dough, RH.initialShape, rdflib.Literal("star")))
     with pytest.raises(DoughError, match="starts from an ellipse"):
         DoughModel.from_kb(bare, "dough")
+
+
+def test_a_pin_that_a_robot_moves_presses_as_it_goes_and_sinks_where_it_stands():
+    """Stroke.advance: the strips the pin's centre has passed are pressed at its height of
+    the moment; a pin that comes down lower where it stands presses its strip again; the
+    volume stays exact, and the extruded dough is as thick as the pin leaves it (no bow
+    wave higher than the dough)."""
+    from sim.dough import Stroke
+
+    dough = DoughModel.ellipse(0.20, 0.10, 0.02, yaw=math.pi / 2)  # the minor axis along x
+    v0 = dough.volume
+    stroke = Stroke(dough, (0.0, 0.0), 0.0)
+    stroke.advance(0.0, 0.016)
+    before = dough.h.copy()
+    stroke.advance(0.0, 0.014)  # sinks where it stands: its strip again, nothing ahead
+    centre = np.abs(dough.x) < 0.001
+    assert np.all(dough.h[centre & (np.abs(dough.y) < 0.03)] < before[centre & (np.abs(dough.y) < 0.03)])
+    force = stroke.force(0.0, 0.012)
+    assert force > 0 and stroke.force(0.0, 0.03) == 0.0
+    for s in np.arange(0.0, 0.12, 0.0005):  # a robot's 0.5 mm steps
+        stroke.advance(float(s), 0.012)
+    assert abs(dough.volume - v0) <= 1e-12 * v0
+    assert dough.h.max() <= 0.02 + 1e-12  # no bow wave over the dough's own thickness
+    ahead = dough.x > 0.01
+    assert dough.h[ahead].max() <= 0.012 * 1.15 + 0.003  # the rolled part: about the pin's gap + springback
+    along, _ = _extent(dough, 0.0)
+    assert along > 0.115  # 0.10 m across, its rolled half 1.5 cm longer at least
+
+
+def test_a_pin_that_is_not_level_presses_its_lower_end_harder():
+    from sim.dough import Stroke
+
+    dough = DoughModel.ellipse(0.20, 0.20, 0.02)
+    stroke = Stroke(dough, (0.0, 0.0), 0.0)
+    force, centre = stroke.force_and_centre(0.0, 0.014, slope=0.02)  # lower at -w: rising along +w
+    assert force > 0 and centre < -0.005
+    level, middle = stroke.force_and_centre(0.0, 0.014)
+    assert abs(middle) < 0.002
+
+
+def test_the_true_outline_is_the_height_fields_ellipse():
+    dough = DoughModel.ellipse(0.20, 0.10, 0.02, yaw=0.5)
+    o = dough.outline()
+    assert o.major == pytest.approx(0.20, abs=0.003) and o.minor == pytest.approx(0.10, abs=0.003)
+    assert o.orientation == pytest.approx(0.5, abs=0.02) and o.circularity == pytest.approx(0.5, abs=0.02)
+    assert o.max_thickness == pytest.approx(0.02, abs=1e-6)
+    with pytest.raises(DoughError, match="no part"):
+        DoughModel(np.zeros_like(dough.h)).outline()

@@ -232,9 +232,15 @@ def test_emitted_specs_validate(reasoner, task, obj, robot):
     jsonschema.Draft202012Validator(json_schema()).validate(data)
     program = program_from_data(data)
     assert len(program.states) == len(reasoner.actions(task, obj=obj)["actions"])
-    if task == "roll_dough":  # repeated until circular: the last state goes back to the first
-        assert "S.1" in program.states["S.3"].transitions.values()
+    if task == "roll_dough":  # the pick-up once, then the round (from to_start, rh:repeatFrom) until circular
+        last = f"S.{len(program.states)}"
+        assert program.states[last].transitions == {"seen": "S.5", "pin_lost": "failure"}
+        first = program.states["S.5"]
+        assert first.task == "to_start" and first.transitions["circular"] == "success"
+        assert first.max_entries == 9 and first.transitions["repeats"] == "failure"  # rh:maxRepeats 8
+        assert "not round" in first.help
         assert program.monitors["circular"].variable == "dough/circularity"
+        assert program.tasks["press"].tare_force and not program.tasks["roll_out"].tare_force
 
 
 def test_a_platform_frame_replaces_a_template(reasoner):

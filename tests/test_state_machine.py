@@ -199,3 +199,25 @@ def test_composite_monitor_events_switch_states():
     tr = sm.handle(3.5, ["give_up"])
     assert (tr.source, tr.target, tr.event) == ("S.2", "failure", "give_up")
     assert sm.finished and not sm.succeeded
+
+
+def test_a_state_entered_more_often_than_its_max_entries_raises_repeats_after_its_monitors():
+    """max_entries bounds a repeated round: the state raises ``repeats`` once entered more
+    often, after its own monitors' events (a round that reached its goal still succeeds);
+    unhandled, it ends in the first failure state."""
+    def loop(data):
+        data["states"]["S.3"]["transitions"]["opened"] = "S.1"  # a round: S.1 -> S.2 -> S.3 -> S.1
+        data["states"]["S.1"]["max_entries"] = 2
+    sm = StateMachine(drawer(loop))
+    for t in (1.0, 2.0, 3.0):
+        assert sm.handle(t, ["approached", "grasped", "opened"][int(t) - 1:int(t)]) is not None
+    assert sm.state == "S.1" and sm.entries["S.1"] == 2  # the second entry: allowed
+    for t in (4.0, 5.0, 6.0):
+        sm.handle(t, ["approached", "grasped", "opened"][int(t) - 4:int(t) - 3])
+    assert sm.state == "S.1" and sm.entries["S.1"] == 3
+    assert sm.handle(6.5, ["approached"]).event == "approached"  # its own event first
+    sm2 = StateMachine(drawer(loop))
+    for t, ev in enumerate(["approached", "grasped", "opened"] * 2, 1):
+        sm2.handle(float(t), [ev])
+    tr = sm2.handle(7.0, [])
+    assert (tr.source, tr.target, tr.event) == ("S.1", "failure", "repeats")
