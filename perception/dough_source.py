@@ -136,6 +136,7 @@ class DoughVisionSource:
         errors = [e for e in errors if e is not None]
         ms = [1e3 * r.seconds for r in self.log]
         return {"images": len(self.log), "measured": len(measured),
+                "last_circularity": round(measured[-1].measurement.circularity, 4) if measured else None,
                 "ms_per_image_p50": round(float(np.median(ms)), 2) if ms else None,
                 "axis_error_max_m": round(max(errors), 5) if errors else None,
                 "log": [r.as_dict() for r in self.log]}

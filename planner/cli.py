@@ -96,7 +96,8 @@ def cmd_run(args) -> int:
     if not result.success and not result.interrupted and result.transitions:
         failed = plan.program.states.get(result.transitions[-1]["from"])
         if failed is not None and failed.help:
-            help_request = failed.help + "".join(f"; {name}: {_sensed(s)}" for name, s in result.sensing.items())
+            help_request = failed.help + "".join(f"; {name}: {_sensed(s)}" for name, s in result.sensing.items()
+                                                 if _sensed(s))
     summary = {
         "success": success,
         "robot_success": result.success,
@@ -159,7 +160,14 @@ def cmd_run(args) -> int:
 
 
 def _sensed(summary: dict) -> str:
-    """What a perception source saw, in a line (for a request for help)."""
+    """What a perception source saw, in a line (for a request for help); '' for a record
+    that is no camera's (the simulation's objects)."""
+    if "images" not in summary:
+        return ""
+    if "measured" in summary:  # an outline measured (the dough's camera)
+        last = summary.get("last_circularity")
+        return (f"{summary['images']} images, {summary['measured']} measured the outline"
+                + (f" (circularity {last:.3f} at the last)" if last is not None else ""))
     parts = [f"{summary.get('images', 0)} images", f"{summary.get('detections', 0)} detections"]
     if summary.get("false_detections"):
         parts.append(f"{summary['false_detections']} rejected as implausible")

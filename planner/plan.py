@@ -312,7 +312,10 @@ def dough_vision_source(kb, model, obj: str):
         own = [scene.robot.id] + [o.id for o in scene.objects.values() if getattr(o.model, "free_body", False)]
 
         def render():
-            rgb, bodies = render_with_bodies(scene.world.client, pose.position, pose.rotation, intrinsics, shadow=False)
+            # near and far close around the table: the depth buffer must tell the dough's
+            # height field 1 mm under the top from the top itself
+            rgb, bodies = render_with_bodies(scene.world.client, pose.position, pose.rotation, intrinsics,
+                                             near=0.2 * offset[2], far=3.0 * offset[2], shadow=False)
             return rgb, np.isin(bodies & 0xFFFFFF, own) & (bodies >= 0)
 
         def outline():

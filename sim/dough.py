@@ -292,10 +292,11 @@ class Stroke:
 
     def _heights(self, i0: int, i1: int, z: float, slope: float) -> np.ndarray:
         """The pin's bottom over the cells i0:i1 of the stroke: ``z`` [m] over the stroke's
-        line, rising ``slope`` [m/m] along the pin (a pin that is not quite level)."""
+        line, rising ``slope`` [m/m] along the pin (a pin that is not quite level), never
+        below the table."""
         if slope == 0.0:
-            return np.full(i1 - i0, z)
-        return z + slope * self.lanes[i0:i1] * self.model.params.cell
+            return np.full(i1 - i0, max(z, 0.0))
+        return np.maximum(z + slope * self.lanes[i0:i1] * self.model.params.cell, 0.0)  # the table stops it
 
     def force(self, s: float, z: float, slope: float = 0.0) -> float:
         """The dough's resistance [N] to the pin at ``s`` along the roll with its bottom at

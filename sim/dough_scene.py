@@ -16,10 +16,9 @@ models in the knowledge base:
 * the dough starts as the knowledge base's ellipse with its major axis at a seed-drawn yaw.
 
 :class:`DoughBody` is the dough in the physics.  Its model (``sim.dough``) is the truth; a
-PyBullet height field mirrors it for cameras (replaced in place, at most every
-``REFRESH_PERIOD`` of simulated time, and only when it changed; its corner cells anchor the
-field's height range, ``ANCHOR_HEIGHT``, and it sinks ``SINK`` below the top so that only
-dough shows) and collides with nothing: Bullet's contact impulses on a height field are no
+PyBullet height field mirrors it for cameras (made anew at most every ``REFRESH_PERIOD``
+of simulated time, and only when it changed; its corner cells anchor the field's height
+range, ``ANCHOR_HEIGHT``, and it sinks ``SINK`` below the top so that only dough shows) and collides with nothing: Bullet's contact impulses on a height field are no
 dough physics.  Before every physics step the tool's roller (the widest cylinder of the
 tool's root link) presses the model: where its lowest line is under the dough's top a
 stroke starts (:class:`sim.dough.Stroke`, along the roller's normal, the way it moves), and
@@ -265,17 +264,9 @@ class DoughBody:
         self._version = 0  # bumped at every press: the outline and the field follow it
         self._outline_version, self._outline = -1, None
         self._shown_version, self._shown_at = 0, -math.inf
-        n = dough.h.shape[0]
-        self._n = n
-        col = p.createCollisionShape(p.GEOM_HEIGHTFIELD, meshScale=[dough.params.cell, dough.params.cell, 1.0],
-                                     heightfieldData=self._field(), numHeightfieldRows=n, numHeightfieldColumns=n,
-                                     physicsClientId=self._cid)
-        self._shape = col
-        self.id = p.createMultiBody(0.0, col, -1, [self.centre[0], self.centre[1],
-                                                   self.centre[2] + ANCHOR_HEIGHT / 2.0 - SINK],
-                                    physicsClientId=self._cid)
-        p.changeVisualShape(self.id, -1, textureUniqueId=-1, rgbaColor=list(DOUGH_COLOUR), physicsClientId=self._cid)
-        p.setCollisionFilterGroupMask(self.id, -1, 0, 0, physicsClientId=self._cid)  # a picture, not a solid
+        self._colour = DOUGH_COLOUR
+        self._n = dough.h.shape[0]
+        self.id = self._create()
         world.add_pre_step(self._pre_step)
 
     # --- the height field -----------------------------------------------------------------
@@ -288,14 +279,26 @@ class DoughBody:
         f[0, 0], f[-1, -1] = ANCHOR_HEIGHT, 0.0  # the corners fix the range (Bullet centres on it)
         return f.reshape(-1).tolist()
 
+    def _create(self) -> int:
+        """The height field's body, showing the dough now."""
+        n, cell = self._n, self.dough.params.cell
+        col = p.createCollisionShape(p.GEOM_HEIGHTFIELD, meshScale=[cell, cell, 1.0], heightfieldData=self._field(),
+                                     numHeightfieldRows=n, numHeightfieldColumns=n, physicsClientId=self._cid)
+        body = p.createMultiBody(0.0, col, -1, [self.centre[0], self.centre[1],
+                                                self.centre[2] + ANCHOR_HEIGHT / 2.0 - SINK], physicsClientId=self._cid)
+        p.changeVisualShape(body, -1, textureUniqueId=-1, rgbaColor=list(self._colour), physicsClientId=self._cid)
+        p.setCollisionFilterGroupMask(body, -1, 0, 0, physicsClientId=self._cid)  # a picture, not a solid
+        return body
+
     def _refresh(self) -> None:
-        """Replace the field in place when the dough changed and it was not done lately."""
+        """Show the dough as it is now when it changed and that was not done lately: the
+        body is made anew.  (Replacing the field in place, ``replaceHeightfieldIndex``,
+        updated what cameras saw in some runs and not in others: seed 0 of the panda run
+        kept showing the dough as it started.)"""
         if self._version == self._shown_version or self.world.time - self._shown_at < REFRESH_PERIOD:
             return
-        n = self._n
-        p.createCollisionShape(p.GEOM_HEIGHTFIELD, meshScale=[self.dough.params.cell, self.dough.params.cell, 1.0],
-                               heightfieldData=self._field(), numHeightfieldRows=n, numHeightfieldColumns=n,
-                               replaceHeightfieldIndex=self._shape, physicsClientId=self._cid)
+        p.removeBody(self.id, physicsClientId=self._cid)
+        self.id = self._create()
         self._shown_version, self._shown_at = self._version, self.world.time
 
     # --- the roller -------------------------------------------------------------------------
@@ -327,8 +330,8 @@ class DoughBody:
         # not quite level touches with its lower end first)
         z = float(P[2] - self.centre[2] - radius / horizontal)
         rise = abs(axis[2]) / horizontal  # [m/m] along the pin
-        if z - rise * length / 2.0 > self._top + LIFT_OFF or z <= 0.0:
-            self._end_roll()
+        if z - rise * length / 2.0 > self._top + LIFT_OFF or z < self.dough.params.edge_height:
+            self._end_roll()  # above the dough, or lying on the table (where no dough is that thin)
             return
         c = P[:2] - self.centre[:2]
         normal = np.array([-axis[1], axis[0]]) / horizontal
@@ -422,7 +425,8 @@ class DoughBody:
                           "max_thickness_m": round(o.max_thickness, 5)}}
 
     def hide(self) -> None:
-        p.changeVisualShape(self.id, -1, rgbaColor=[1.0, 1.0, 1.0, 0.0], physicsClientId=self._cid)
+        self._colour = (1.0, 1.0, 1.0, 0.0)
+        p.changeVisualShape(self.id, -1, rgbaColor=list(self._colour), physicsClientId=self._cid)
 
 
 def shape_frame(centre: np.ndarray, orientation: float) -> Tuple[np.ndarray, np.ndarray]:
