@@ -1,0 +1,94 @@
+"""What summary.json says of a run that rolled a dough: one record per roll, and how well
+the press force followed its set-point.
+
+A *roll* is one round of the program (issue #9): from one look at the dough to the next
+one, the strokes of the pin between them (``sim.dough_scene`` records every time the pin
+came down and pressed: its strokes' directions, the volume moved, the model's force).  Its
+record pairs them with the camera's measurement after the round and the model's true
+outline at that moment (``perception.dough_source``), and the press force's set-point.
+
+The force tracking error is the RMS of the measured force along the press (the controller's
+``force.<constraint>`` column) minus its set-point, over the control steps of the states
+that roll (their task presses and moves along: a ``physical_interaction`` and a
+``move_toward`` constraint) while the pin is on the dough (the model's force is positive:
+``scene.<dough>/rolling_force``); as a fraction of the set-point too.
+"""
+from __future__ import annotations
+
+import math
+from typing import Optional
+
+import numpy as np
+
+__all__ = ["rolls_record", "force_tracking"]
+
+
+def _records(sensing: dict) -> tuple[Optional[dict], Optional[dict]]:
+    body = next((v for v in sensing.get("simulation", {}).values() if isinstance(v, dict) and "rolls" in v), None)
+    vision = next((v for v in sensing.values() if isinstance(v, dict) and "measured" in v and "log" in v), None)
+    return body, vision
+
+
+def rolls_record(sensing: dict, set_point: Optional[float]) -> Optional[list]:
+    """One record per roll (module docstring), or None when the run rolled no dough."""
+    body, vision = _records(sensing)
+    if body is None or vision is None:
+        return None
+    looks = [r for r in vision["log"] if r.get("measured")]
+    strokes = [r for r in body["rolls"] if r.get("t_end") is not None]
+    out, i = [], 0
+    previous = looks[0] if looks else None
+    while i < len(strokes):
+        after = next((r for r in looks if r["t"] >= strokes[i]["t_end"]), None)
+        group = [s for s in strokes[i:] if after is None or s["t_end"] <= after["t"]]
+        i += len(group)
+        forces_mean = [s["mean_force_n"] for s in group]
+        record = {"roll": len(out) + 1, "presses": len(group),
+                  "directions_deg": [s["stroke_directions_deg"][0] for s in group if s["stroke_directions_deg"]],
+                  "displaced_cm3": round(sum(s["displaced_cm3"] for s in group), 3),
+                  "mean_force_n": round(float(np.mean(forces_mean)), 3) if forces_mean else None,
+                  "peak_force_n": max((s["peak_force_n"] for s in group), default=None),
+                  "set_point_n": set_point,
+                  "circularity_before": previous.get("circularity") if previous else None}
+        if after is not None:
+            record.update(measured={k: after.get(k) for k in ("major_m", "minor_m", "circularity", "orientation_deg")},
+                          true=after.get("truth"), axis_error_m=after.get("axis_error_m"))
+        out.append(record)
+        previous = after
+    return out
+
+
+def _number(value) -> float:
+    try:
+        return float(value)
+    except (TypeError, ValueError):  # a trace read back from trace.csv: '' for a value not measured
+        return math.nan
+
+
+def force_tracking(program, header: list, rows: list) -> dict:
+    """The press force's tracking error per ``physical_interaction`` constraint (module
+    docstring): set-point, RMS error [N], that over the set-point, the steps it is over."""
+    contact = next((i for i, h in enumerate(header) if h.startswith("scene.") and h.endswith("/rolling_force")), None)
+    if contact is None:
+        return {}
+    state_col = header.index("state") if "state" in header else None
+    rolling = {name for name, task in program.tasks.items()
+               if any(program.constraints[c].behaviour == "move_toward" for c in task.primary)}
+    rolling_states = {s for s, st in program.states.items() if st.task in rolling}
+    out = {}
+    for name, c in program.constraints.items():
+        if c.behaviour != "physical_interaction" or f"force.{name}" not in header:
+            continue
+        fi, si = header.index(f"force.{name}"), header.index(f"setpoint.{name}")
+        err = []
+        for row in rows:
+            if state_col is not None and row[state_col] not in rolling_states:
+                continue
+            f, sp, model = _number(row[fi]), _number(row[si]), _number(row[contact])
+            if math.isfinite(f) and math.isfinite(sp) and model > 0.0:
+                err.append(f - sp)
+        if err:
+            rms = float(np.sqrt(np.mean(np.square(err))))
+            out[name] = {"set_point_n": float(c.force), "rms_error_n": round(rms, 3),
+                         "rms_error_fraction": round(rms / abs(float(c.force)), 4), "steps": len(err)}
+    return out
