@@ -171,6 +171,7 @@ class TaskController:
         self.qdot_limit = np.asarray(qdot_limit if qdot_limit is not None else kinematics.velocity_limits, float)
         self.force_sensor = force_sensor
         self._wrench_zero = np.zeros(6)  # the sensor reading a task tares away (Task.tare_force)
+        self._held: frozenset = frozenset()  # the objects the active task's hand holds (Task.holds)
         self.task_name: str | None = None
         self._rows: list[_Row] = []
         self._monitors: list[MonitorRuntime | CompositeRuntime] = []
@@ -298,6 +299,8 @@ class TaskController:
                 frame = FrameState(np.zeros(3), np.eye(3), self._zero_J, ZERO_TWIST, static=True)
             elif name.startswith("robot/"):
                 frame = self.kin.frame_state(name)
+            elif name.partition("/")[0] in self._held:
+                frame = self._held_frame(name)
             else:
                 pos, rot, v, w = self.objects(name)
                 twist = np.concatenate((v, w))
@@ -306,6 +309,18 @@ class TaskController:
                                    twist if np.count_nonzero(twist) else ZERO_TWIST, static=True)
             self._frames[name] = frame
         return frame
+
+    def _held_frame(self, name: str) -> FrameState:
+        """A frame of an object the hand holds (Task.holds): where it is sensed, moving
+        rigidly with robot/tool: v = v_tool + ω_tool × (p - p_tool), so
+        J = [J_v,tool - [p - p_tool]× J_ω,tool ; J_ω,tool]."""
+        pos, rot, _, _ = self.objects(name)
+        pos = np.asarray(pos, float)
+        tool = self.kin.frame_state("robot/tool")
+        d = pos - tool.position
+        skew = np.array([[0.0, -d[2], d[1]], [d[2], 0.0, -d[0]], [-d[1], d[0], 0.0]])
+        J = np.vstack((tool.jacobian[:3] - skew @ tool.jacobian[3:], tool.jacobian[3:]))
+        return FrameState(pos, np.asarray(rot, float), J, ZERO_TWIST, static=False)
 
     def expression_value(self, key: str) -> ExpressionValue:
         """Value, Jacobian and feed-forward rate of an expression at the current step.
@@ -621,6 +636,11 @@ class TaskController:
         task = self.program.tasks[task_name]
         self.task_name = task_name
         self._t0 = t
+        self._held = frozenset(task.holds)
+        self._frames.clear()  # a frame of a held object has another Jacobian now
+        self._prims.clear()
+        self._batches.clear()
+        self._values.clear()
         if task.tare_force and self.force_sensor is not None:  # the reading now is the zero, until the next tare
             reading = self.force_sensor[1]()
             if reading is not None:

@@ -389,6 +389,10 @@ class Task(_Strict):
     # the force sensor's reading when the task starts is its zero from then on (until a
     # task tares it again): the weight of a tool the hand holds, taken before it touches anything
     tare_force: bool = False
+    # objects (scene names) the hand holds while the task runs: their frames move with
+    # robot/tool, rigidly from where they are sensed, so expressions on them are controlled
+    # (the bottom of a held rolling pin kept over a guide, however it sits in the hand)
+    holds: list[str] = []
 
 
 class State(_Strict):

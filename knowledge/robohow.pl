@@ -762,7 +762,7 @@ spec_program(Act, O, Only, json([robohow=1, name=Name, description=Desc,
     % a repeated round runs at most rh:maxRepeats times: its first state, entered once more,
     % raises repeats (after its monitors: a round that reached the goal still succeeds)
     (   Repeat \== none, lit(T, rh:maxRepeats, MR) -> MaxEntries is MR + 1 ; MaxEntries = none ),
-    foldl(step_entries(Scene, NSteps, Repeat-First-MaxEntries, Indexed), Indexed,
+    foldl(step_entries(Scene-Objects, NSteps, Repeat-First-MaxEntries, Indexed), Indexed,
           acc([], [], [], [], []), acc(ExprNodes, ConsL, MonsL, TasksL, StatesL)),
     list_to_set(ExprNodes, ExprSet),
     foldl(add_expression(Objects), ExprSet, []-[], ExprPairs-PrimPairs),
@@ -792,7 +792,7 @@ dedup_pairs([K-V|Ps], Seen, Out) :-
 template_part(Tpl, Tpl).
 template_part(Tpl, Part) :- triple(Tpl, rh:includesTemplate, Part).
 
-step_entries(Scene, NSteps, Repeat-First-MaxEntries, Indexed, step(I, TaskName, A),
+step_entries(Scene-Objects, NSteps, Repeat-First-MaxEntries, Indexed, step(I, TaskName, A),
              acc(E0, C0, M0, T0, S0), acc(E, C, M, [TaskName=TaskJ|T0], [StateName=StateJ|S0])) :-
     action_template(A, Tpl),
     findall(X, ( template_part(Tpl, T), triple(T, rh:hasConstraint, X) ), Cs0), sorted_by_order(Cs0, Cs),
@@ -817,7 +817,13 @@ step_entries(Scene, NSteps, Repeat-First-MaxEntries, Indexed, step(I, TaskName, 
     ->  Support = [support=PhN] ; Support = [] ),
     % the force sensor's reading at the task's start is its zero (a held tool's weight)
     ( lit(Tpl, rh:taresForceSensor, true) -> Tare = [tare_force= @(true)] ; Tare = [] ),
-    append([Levels, [monitors=MonNames], Support, Tare], TaskFields), TaskJ = json(TaskFields),
+    % the object whose feature plays the template's rh:holdsRole is in the hand: its frames
+    % move with the tool
+    findall(HS, ( triple(Tpl, rh:holdsRole, HR), feature_playing(Objects, HR, HF), triple(HO, rh:hasFeature, HF),
+                  rdf(HO, rh:sceneName, HS0^^_), atom_string(HS, HS0) ), Held0),
+    sort(Held0, Held),
+    ( Held \== [] -> Holds = [holds=Held] ; Holds = [] ),
+    append([Levels, [monitors=MonNames], Support, Tare, Holds], TaskFields), TaskJ = json(TaskFields),
     % the state: next state on proceed, failure on fail, success on finish
     format(atom(StateName), 'S.~d', [I]),
     (   I < NSteps -> I1 is I + 1, format(atom(Next), 'S.~d', [I1])
