@@ -67,3 +67,27 @@ def test_no_dough_and_bad_queries():
     up = Pose(np.array(eye), look_at(eye, (0.0, 0.0, TABLE + 2.0), up=(1.0, 0.0, 0.0)))
     with pytest.raises(DoughVisionError, match="does not look down"):
         measure_outline(_image(K, cam, (0.0, 0.0), 0.2, 0.1, 0.0), K, up, PLANE)
+
+
+def test_the_robot_in_front_of_the_outline_means_no_measurement():
+    """occluders: the pixels the robot's own body covers (a self-filter) are no dough; an
+    outline that comes within a few pixels of them may be cut, so there is no measurement,
+    while a robot elsewhere in the image changes nothing."""
+    K = CameraIntrinsics.from_vertical_fov(320, 240, math.radians(30.0))
+    eye = (0.0, 0.0, TABLE + 0.8)
+    cam = Pose(np.array(eye), look_at(eye, (0.0, 0.0, TABLE), up=(1.0, 0.0, 0.0)))
+    img = _image(K, cam, (0.0, 0.0), 0.2, 0.1, 0.0)
+    clear = measure_outline(img, K, cam, PLANE)
+    arm = np.zeros(img.shape[:2], bool)
+    arm[:, :20] = True  # far from the dough: nothing changes
+    img_arm = img.copy()
+    img_arm[arm] = (250, 250, 250)  # a white arm, as light as the dough
+    beside = measure_outline(img_arm, K, cam, PLANE, occluders=arm)
+    assert beside is not None and beside.major == pytest.approx(clear.major, abs=1e-9)
+    over = np.zeros(img.shape[:2], bool)
+    over[110:130, 150:320] = True  # across the dough
+    img_over = img.copy()
+    img_over[over] = (250, 250, 250)
+    assert measure_outline(img_over, K, cam, PLANE, occluders=over) is None
+    with pytest.raises(DoughVisionError, match="occluder mask"):
+        measure_outline(img, K, cam, PLANE, occluders=np.zeros((10, 10), bool))

@@ -1,0 +1,228 @@
+"""The dough scenario's seams (issue #9): the scene kind of rh:Dough builds the table, the
+dough and the rolling pin from the knowledge base; the pin pressed into the dough in the
+physics rolls the model and feels its force; the camera above the table measures the
+outline as the model has it; the run's report pairs rolls with looks; a held object's
+frames move with the tool.  The whole run (pick the pin up, roll until round) is in the
+sweep-marked test at the end (``make test-sweep``)."""
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from knowledge.reasoner import Reasoner
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def reasoner() -> Reasoner:
+    return Reasoner.load()
+
+
+@pytest.fixture(scope="module")
+def plan(reasoner):
+    from planner.plan import kb_plan
+
+    f = reasoner.feasibility("roll_dough", robot="panda", obj="dough", placement="near", part=None)
+    return kb_plan(reasoner, "roll_dough", obj="dough", robot="panda", placement="near", part=None, feasibility=f)
+
+
+def _scene(plan, seed=1):
+    from sim.scene import build_scene
+    from sim.world import World
+
+    world = World(gui=False, time_step=1.0 / 240.0)
+    scene = build_scene(world, plan.platform, plan.models, seed=seed, placement="near", kinds=plan.kinds)
+    return world, scene
+
+
+def test_the_plan_brings_the_table_the_pin_the_camera_and_the_worlds_goal(plan):
+    from planner.plan import no_dry_run
+
+    assert [m.name for m in plan.models] == ["dough", "rolling_pin", "table"]
+    assert plan.models[1].free_body and not plan.models[2].free_body
+    assert len(plan.sources) == 1  # the camera above the table (the program watches dough/clear_views)
+    goals = {c.value: (c.lower, c.upper) for c in plan.goal.conditions}
+    assert goals == {"dough/circularity": (0.9, None), "dough/thickness": (0.005, 0.016),
+                     "dough/volume_drift": (None, 1e-9)}
+    assert "no dry run for a dough" in no_dry_run(plan, "near")
+
+
+def test_the_scene_puts_the_dough_on_its_table_and_the_pin_beside_it(plan):
+    from sim.dough_scene import TOOL_SHIFT
+    from sim.scene import PlacementError, build_scene
+    from sim.world import World
+
+    world, scene = _scene(plan)
+    try:
+        dough, table, pin = (scene.objects[n] for n in ("dough", "table", "rolling_pin"))
+        top = 0.75
+        assert dough.centre[2] == pytest.approx(top)
+        base = scene.robot.base_state()[0]
+        assert base[2] == pytest.approx(top)  # the fixed-base arm is mounted on the table top
+        lo, hi = plan.platform.work_surface.lower, plan.platform.work_surface.upper
+        assert lo[0] - 1e-9 <= dough.centre[0] - base[0] <= hi[0] + 1e-9
+        P, R = pin.link_pose("body")
+        spot = table.link_pose("top")[0] + np.array([-0.15, -0.30, 0.0])
+        assert np.all(np.abs(P[:2] - spot[:2]) <= TOOL_SHIFT + 1e-6)
+        assert P[2] == pytest.approx(top + 0.03, abs=2e-3)  # lying on its roller
+        values = scene.object_values()
+        assert values["dough/circularity"] == pytest.approx(0.5, abs=0.01)
+        assert values["dough/volume"] == pytest.approx(264.4e-6, rel=0.005)
+        assert values["dough/rolls"] == 0.0 and values["dough/model_error"] == 0.0
+        shape_P, shape_R = dough.link_pose("shape")
+        assert shape_R[0, 0] >= 0.0 and abs(shape_R[2, 2] - 1.0) < 1e-9  # x along the minor axis, the way with x >= 0
+    finally:
+        world.close()
+    world = World(gui=False, time_step=1.0 / 240.0)
+    try:
+        with pytest.raises(PlacementError, match="only the near placement"):
+            build_scene(world, plan.platform, plan.models, seed=1, placement="far", kinds=plan.kinds)
+    finally:
+        world.close()
+
+
+def test_a_pin_pressed_into_the_dough_rolls_the_model_and_is_pushed_back(plan):
+    import pybullet as p
+
+    world, scene = _scene(plan)
+    try:
+        dough, pin = scene.objects["dough"], scene.objects["rolling_pin"]
+        v0 = dough.dough.volume
+        c = dough.centre
+        orn = p.getQuaternionFromEuler([0.0, 0.0, math.pi / 2])  # across x: it rolls along x
+        cid = world.client
+        p.changeDynamics(pin.id, -1, mass=0.0, physicsClientId=cid)  # held still: a hand would
+        z = c[2] + 0.03 + 0.012  # its bottom 12 mm over the table, in the 20 mm dough
+        p.resetBasePositionAndOrientation(pin.id, [c[0], c[1], z], orn, physicsClientId=cid)
+        world.step(2)
+        assert dough.force > 5.0  # the dough pushes back where the pin sinks in
+        for k in range(1, 40):  # moved along x, 2 mm a step
+            p.resetBasePositionAndOrientation(pin.id, [c[0] + 0.002 * k, c[1], z], orn, physicsClientId=cid)
+            world.step(1)
+        assert dough.rolls and dough.rolls[-1].displaced_m3 > 1e-6
+        assert abs(dough.dough.volume - v0) <= 1e-12 * v0
+        p.resetBasePositionAndOrientation(pin.id, [c[0], c[1], z + 0.1], orn, physicsClientId=cid)
+        world.step(1)
+        assert dough.force == 0.0 and math.isfinite(dough.rolls[-1].t_end)  # lifted off: the roll is over
+        assert scene.object_values()["dough/rolls"] == 1.0
+    finally:
+        world.close()
+
+
+def test_the_camera_above_the_table_measures_the_outline_the_model_has(plan):
+    world, scene = _scene(plan, seed=3)
+    try:
+        from planner.sensing import SceneTruth
+
+        source = plan.sources[0](scene, SceneTruth(scene))
+        source.update(0.0)
+        m = source.measurement
+        assert m is not None and source.clear_views == 1
+        truth = scene.objects["dough"].outline()
+        assert abs(m.major - truth.major) <= 0.002 and abs(m.minor - truth.minor) <= 0.002
+        values = source.values()
+        assert values["dough/circularity"] == pytest.approx(m.circularity)
+        P, R = source.frames()["dough/shape"]
+        assert np.linalg.norm(P[:2] - (scene.objects["dough"].centre[:2] + truth.centre)) < 0.002
+        source.update(0.1)  # before its period: no new image
+        assert len(source.log) == 1
+    finally:
+        world.close()
+
+
+def test_a_held_objects_frame_moves_with_the_tool():
+    """Task.holds: the frames of a held object get the tool's Jacobian, carried to them."""
+    import example_robot_data as erd
+
+    from controller.controller import TaskController
+    from controller.kinematics import FrameAlias, RobotKinematics
+    from controller.language import program_from_data
+
+    kin = RobotKinematics(erd.load("panda").urdf, controlled_joints=[f"panda_joint{i}" for i in range(1, 8)],
+                          aliases={"tool": FrameAlias("panda_hand_tcp")})
+    kin.set_ordered_positions(kin.controlled_joints, np.array([0.1, -0.5, 0.2, -2.0, 0.1, 1.8, 0.7]))
+    tool_at = kin.frame_state("robot/tool").position
+    pin_at = tool_at + np.array([0.0, 0.0, -0.004])  # sits 4 mm under the pads' middle
+
+    def prog(holds):
+        return program_from_data({
+            "robohow": 1, "name": "h",
+            "primitives": {"pin": {"object_frame": "pin/body", "entity": {"type": "point", "x": 0.1, "y": 0, "z": 0}},
+                           "floor": {"object_frame": "world", "entity": {"type": "plane", "origin": [0, 0, 0],
+                                                                          "normal": [0, 0, 1]}}},
+            "expressions": {"height": {"type": "point_plane_distance", "p1": "floor", "p2": "pin"}},
+            "constraints": {"c": {"expression": "height", "behaviour": "positioning", "target": 0.5}},
+            "tasks": {"t": {"primary": ["c"], "holds": holds}},
+            "states": {"s": {"task": "t", "timeout": 1, "transitions": {"timeout": "done"}}},
+            "initial": "s", "success": ["done"], "failure": ["failed"]})
+
+    def objects(name):
+        assert name == "pin/body"
+        return pin_at, np.eye(3), np.zeros(3), np.zeros(3)
+
+    free = TaskController(prog([]), kin, objects=objects)
+    free.new_step()
+    free.start_task("t", 0.0)
+    assert not free.expression_value("height").jacobian.any()  # a frame in the world: no joint moves it
+    held = TaskController(prog(["pin"]), kin, objects=objects)
+    held.new_step()
+    held.start_task("t", 0.0)
+    J = held.expression_value("height").jacobian
+    tool = kin.frame_state("robot/tool")
+    d = pin_at + np.array([0.1, 0.0, 0.0]) - tool.position  # the point on the pin, from the tool
+    expected = tool.jacobian[2] - np.cross(d, tool.jacobian[3:].T).T[2]  # z of v + ω × d
+    assert J == pytest.approx(expected, abs=1e-9)
+    assert held.expression_value("height").value == pytest.approx(pin_at[2])
+
+
+def test_the_report_pairs_rolls_with_the_looks_after_them():
+    from planner.dough_report import rolls_record
+
+    sensing = {
+        "simulation": {"dough": {"rolls": [
+            {"t_start": 10.0, "t_end": 12.0, "stroke_directions_deg": [90.0], "displaced_cm3": 20.0,
+             "mean_force_n": 11.0, "peak_force_n": 16.0},
+            {"t_start": 14.0, "t_end": 16.0, "stroke_directions_deg": [-90.0], "displaced_cm3": 25.0,
+             "mean_force_n": 13.0, "peak_force_n": 18.0},
+            {"t_start": 30.0, "t_end": None, "stroke_directions_deg": [0.0], "displaced_cm3": 1.0,
+             "mean_force_n": 1.0, "peak_force_n": 1.0}]}},
+        "dough_vision": {"measured": 2, "log": [
+            {"t": 0.0, "measured": True, "circularity": 0.5, "major_m": 0.2, "minor_m": 0.1},
+            {"t": 13.0, "measured": False},
+            {"t": 18.0, "measured": True, "circularity": 0.7, "major_m": 0.19, "minor_m": 0.133,
+             "truth": {"major": 0.19, "minor": 0.134, "circularity": 0.705}, "axis_error_m": 0.001}]}}
+    rolls = rolls_record(sensing, 15.0)
+    assert len(rolls) == 1  # the unfinished press at 30 s is no roll
+    r = rolls[0]
+    assert r["presses"] == 2 and r["directions_deg"] == [90.0, -90.0] and r["displaced_cm3"] == 45.0
+    assert r["mean_force_n"] == 12.0 and r["peak_force_n"] == 18.0 and r["set_point_n"] == 15.0
+    assert r["circularity_before"] == 0.5 and r["measured"]["circularity"] == 0.7 and r["true"]["minor"] == 0.134
+    assert rolls_record({"dough_vision": sensing["dough_vision"]}, 15.0) is None
+
+
+@pytest.mark.sweep
+@pytest.mark.parametrize("obj", ["dough", "small_dough"])
+def test_panda_rolls_a_dough_round(tmp_path, obj):
+    """robohow run roll_dough --robot panda --seed 1: the pin picked up, the dough rolled until
+    the camera says it is round, judged by the model (and the second dough, added with kb add)."""
+    env = {"ROBOHOW_KB": str(tmp_path / "kb"), "PATH": "/usr/bin:/bin"}
+    (tmp_path / "kb").mkdir()
+    py = [sys.executable, "-m", "planner.cli"]
+    if obj == "small_dough":
+        subprocess.run(py + ["kb", "add", str(REPO / "examples" / "small_dough.ttl")], cwd=REPO, env=env, check=True,
+                       capture_output=True)
+    out = tmp_path / "run"
+    r = subprocess.run(py + ["run", "roll_dough", "--object", obj, "--robot", "panda", "--seed", "1", "--out", str(out)],
+                       cwd=REPO, env=env, capture_output=True, text=True, timeout=1200)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    s = json.loads((out / "summary.json").read_text())
+    assert s["success"] and s["world"]["met"]
+    assert 1 <= len(s["rolls"]) <= 5
+    assert all(abs(x["measured"]["circularity"] - x["true"]["circularity"]) < 0.03 for x in s["rolls"])
