@@ -99,8 +99,9 @@ def test_no_force_sensing_no_force_behaviour(reasoner):
     """The issue's example: roll dough on pr2 needs force sensing at the tool, which it lacks."""
     f = reasoner.feasibility("roll_dough", robot="pr2")
     assert not f.feasible
-    assert [a.name for a in f.actions if not a.feasible] == ["roll"]
-    chains = {render_chain(c) for c in f.actions[1].missing}
+    # the presses and the rolls need the force; picking the pin up and moving it do not
+    assert [a.name for a in f.actions if not a.feasible] == ["press", "roll_out", "press_again", "roll_back"]
+    chains = {render_chain(c) for c in next(a for a in f.actions if a.name == "roll_out").missing}
     assert ("constraint press_down -> behaviour physical_interaction -> needs PhysicalInteractionControl"
             " -> needs ForceSensingAtTool -> pr2 has no ToolWrenchSensor") in {c.split(" (")[0] for c in chains}
     assert any("behaviour force_limit -> needs ForceLimitControl -> needs ForceSensingAtTool" in c for c in chains)
@@ -209,7 +210,7 @@ def test_action_sequences(reasoner):
         "open_lower_tray_approach", "open_lower_tray_grasp", "open_lower_tray_open", "let_go",
         "open_upper_cover_reach_lip", "open_upper_cover_lift", "push_power_button_come_out",
         "push_power_button_reach_button", "push_power_button_press", "push_power_button_release"]
-    assert names("roll_dough") == ["reach", "roll", "go_back"]
+    assert names("roll_dough") == ["approach_pin", "descend", "grasp", "lift", "to_start", "press", "roll_out", "lift_off", "recentre", "press_again", "roll_back", "lift_off_again", "look"]
     assert names("operate_printer") == [n.replace("/", "_") for n in reasoner.kb.actions("operate_printer", expand=True)]
     tray = reasoner.actions("operate_printer")["actions"][8]  # open_lower_tray_open
     frames = {b["role"]: b["frame"] for b in tray["bound"]}
