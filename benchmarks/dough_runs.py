@@ -65,7 +65,7 @@ def _tracking(run_dir: Path) -> dict:
 
 def trial_record(run_dir: Path) -> dict:
     robot, _, seed = run_dir.name.rpartition("_s")
-    rec = {"robot": robot, "seed": int(seed), "dir": str(run_dir)}
+    rec = {"robot": robot, "seed": int(seed) if seed.isdigit() else seed, "dir": str(run_dir)}
     summary_path = run_dir / "summary.json"
     if not summary_path.is_file():
         rec.update(success=False, failure="no summary.json" + (" (timed out)" if (run_dir / "timeout.txt").exists() else ""))
@@ -73,7 +73,7 @@ def trial_record(run_dir: Path) -> dict:
     s = json.loads(summary_path.read_text())
     dough = s.get("sensing", {}).get("simulation", {}).get("dough", {})
     vision = s.get("sensing", {}).get("dough_vision", {})
-    tracking = _tracking(run_dir).get("press_down", {})
+    tracking = _tracking(run_dir).get("press_down", {}) if (run_dir / "trace.csv").is_file() else {}
     rolls = s.get("rolls") or []
     rec.update(success=bool(s["success"]), robot_success=bool(s["robot_success"]),
                # the rounds: looks after rolling (a run made before summary.json had "rolls": its "seen" events)

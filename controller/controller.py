@@ -637,15 +637,18 @@ class TaskController:
         self.task_name = task_name
         self._t0 = t
         self._held = frozenset(task.holds)
-        self._frames.clear()  # a frame of a held object has another Jacobian now
+        # a held object's frames have another Jacobian now, and forces another zero: nothing
+        # computed at this instant for the previous task is reused
+        self._frames.clear()
         self._prims.clear()
         self._batches.clear()
         self._values.clear()
+        self._force_cache.clear()
+        self._sensor_cache = None
         if task.tare_force and self.force_sensor is not None:  # the reading now is the zero, until the next tare
             reading = self.force_sensor[1]()
             if reading is not None:
                 self._wrench_zero = np.asarray(reading, float).copy()
-            self._sensor_cache = None
         self._expr_batch = self._task_batch(task_name)
         self._batch_out = None  # the previous task's batch arrays are in another order
         self._rows, self._monitors, self._blocks = [], [], []

@@ -759,9 +759,10 @@ spec_program(Act, O, Only, json([robohow=1, name=Name, description=Desc,
     ),
     length(Steps, NSteps),
     findall(step(I, N, A), nth1(I, Steps, N-A), Indexed),
-    % a repeated round runs at most rh:maxRepeats times: its first state, entered once more,
-    % raises repeats (after its monitors: a round that reached the goal still succeeds)
-    (   Repeat \== none, lit(T, rh:maxRepeats, MR) -> MaxEntries is MR + 1 ; MaxEntries = none ),
+    % a repeated round runs at most rh:maxRepeats times: its first state (entered once before
+    % each round) entered once more raises repeats, after its monitors: a round that reached
+    % the goal still succeeds
+    (   Repeat \== none, lit(T, rh:maxRepeats, MR) -> MaxEntries = MR ; MaxEntries = none ),
     foldl(step_entries(Scene-Objects, NSteps, Repeat-First-MaxEntries, Indexed), Indexed,
           acc([], [], [], [], []), acc(ExprNodes, ConsL, MonsL, TasksL, StatesL)),
     list_to_set(ExprNodes, ExprSet),

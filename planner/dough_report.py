@@ -44,7 +44,7 @@ def rolls_record(sensing: dict, set_point: Optional[float]) -> Optional[list]:
         i += len(group)
         forces_mean = [s["mean_force_n"] for s in group]
         record = {"roll": len(out) + 1, "presses": len(group),
-                  "directions_deg": [s["stroke_directions_deg"][0] for s in group if s["stroke_directions_deg"]],
+                  "directions_deg": [s.get("direction_deg", (s["stroke_directions_deg"] or [None])[0]) for s in group],
                   "displaced_cm3": round(sum(s["displaced_cm3"] for s in group), 3),
                   "mean_force_n": round(float(np.mean(forces_mean)), 3) if forces_mean else None,
                   "peak_force_n": max((s["peak_force_n"] for s in group), default=None),
@@ -73,11 +73,11 @@ def force_tracking(program, header: list, rows: list) -> dict:
         return {}
     state_col = header.index("state") if "state" in header else None
     rolling = {name for name, task in program.tasks.items()
-               if any(program.constraints[c].behaviour == "move_toward" for c in task.primary)}
+               if {"move_toward", "physical_interaction"} <= {program.constraints[c].behaviour for c in task.primary}}
     rolling_states = {s for s, st in program.states.items() if st.task in rolling}
     out = {}
     for name, c in program.constraints.items():
-        if c.behaviour != "physical_interaction" or f"force.{name}" not in header:
+        if c.behaviour != "physical_interaction" or f"force.{name}" not in header or not c.force:
             continue
         fi, si = header.index(f"force.{name}"), header.index(f"setpoint.{name}")
         err = []

@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import math
 import sys
-
-import numpy as np
 from dataclasses import dataclass, field
 from typing import Optional
+
+import numpy as np
 
 from planner.console import EXIT_BAD_INPUT, EXIT_FAILED, CommandError
 from planner.console import err as _note

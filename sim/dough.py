@@ -280,7 +280,6 @@ class Stroke:
         self._column_reach = np.maximum.accumulate(finite.max(axis=0)) if width else np.zeros(0)
         self.front = 0.0  # [m] along e_u: the centre of the next strip to press
         self._last_z: float | None = None  # the height the last strip was pressed at
-        self.displaced = 0.0  # [m³] so far
 
     def _strip(self, lo: float, hi: float) -> tuple[int, int]:
         return tuple(int(i) for i in np.searchsorted(self.us, [lo, hi], side="right"))
@@ -369,7 +368,6 @@ class Stroke:
             flat[cells] += pressed  # nothing taken that could not be put back
             self.front = s
             raise
-        self.displaced += total
         return total
 
     def _extrude(self, share: np.ndarray, behind: float, thickness: np.ndarray) -> None:
@@ -384,6 +382,8 @@ class Stroke:
             return
         flat = self.model.h.reshape(-1)
         col0 = int(np.searchsorted(self._column_reach, behind, side="right"))  # the columns behind: left out
+        if col0 >= self.lane_cells.shape[1]:
+            raise DoughError("the dough was rolled off the grid: a larger extent is needed")
         cells, u = self.lane_cells[lanes, col0:], self.lane_u[lanes, col0:]
         padding = cells == self._sentinel
         h = np.where(padding, 0.0, flat[np.where(padding, 0, cells)])

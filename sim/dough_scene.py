@@ -21,7 +21,8 @@ of simulated time, and only when it changed; its corner cells anchor the field's
 range, ``ANCHOR_HEIGHT``, and it sinks ``SINK`` below the top so that only dough shows) and collides with nothing: Bullet's contact impulses on a height field are no
 dough physics.  Before every physics step the tool's roller (the widest cylinder of the
 tool's root link) presses the model: where its lowest line is under the dough's top a
-stroke starts (:class:`sim.dough.Stroke`, along the roller's normal, the way it moves), and
+stroke starts (:class:`sim.dough.Stroke`, along the roller's normal; when the roller goes
+the other way, a stroke that way starts where the last one got to), and
 the model's force pushes the roller up at its contact line, where the lanes push (a pin
 that is not level is pushed harder at its lower end, and turns back level in the hand),
 an external force: that is what the hand holding it feels, and what the robot's force
@@ -31,7 +32,8 @@ Published (the simulation's truth; perception publishes the same names from imag
 ``<dough>/circularity``, ``<dough>/major``, ``<dough>/minor`` [m], ``<dough>/orientation``
 [rad], ``<dough>/thickness`` (mean over the outline) and ``<dough>/max_thickness`` [m],
 ``<dough>/volume`` [m³], ``<dough>/volume_drift`` (relative), ``<dough>/rolling_force`` [N]
-and ``<dough>/rolls`` (how many times the roller has come down and pressed).  The dough's
+``<dough>/rolls`` (how many times the roller has come down and pressed) and
+``<dough>/model_error`` (1 once the model could not go on: rolled off its grid).  The dough's
 links: ``body`` (its frame: the grid's centre on the top, world axes) and ``shape`` (the
 fitted outline: origin at its centre, x along the minor axis, the way with x ≥ 0 in the
 world, y along the major axis, z up).
@@ -66,7 +68,7 @@ DOUGH_COLOUR = (0.93, 0.82, 0.6, 1.0)
 @dataclass(frozen=True)
 class DoughSceneModel:
     """What the knowledge base says of a dough: its start (``sim.dough``), the support it
-    rests on, its features (in its ``shape`` link, for the programs) and its thickness bounds."""
+    rests on and its features (in its ``shape`` link, for the programs)."""
 
     name: str
     scene_name: str
@@ -76,7 +78,6 @@ class DoughSceneModel:
     params: DoughParameters
     support: str
     features: Tuple[FeatureModel, ...] = ()
-    min_thickness: float = 0.0
     root: str = "body"
     support_height: float = 0.0
     default_part: Optional[str] = None
@@ -124,12 +125,13 @@ class DoughKind:
             r.fail("it rests on nothing (rh:restsOn): the scene needs the table it lies on")
         names = {node: r.text(node, "linkName") for node in r.g.objects(r.iri, r.RH.hasLink)}
         names = {node: n for node, n in names.items() if n in ("body", "shape")}
-        g, RH = r.g, r.RH
         major = r.number(r.iri, "initialMajorAxis")
+        if not r.number(r.iri, "initialThickness") < ANCHOR_HEIGHT:
+            r.fail(f"rh:initialThickness must be below the height field's {ANCHOR_HEIGHT * 1e3:.0f} mm range")
         return DoughSceneModel(
             name=name, scene_name=scene, major=major, minor=r.number(r.iri, "initialMinorAxis"),
             thickness=r.number(r.iri, "initialThickness"), params=start.params, support=r.local(support),
-            features=r.features(names), min_thickness=r.number(r.iri, "minThickness", 0.0))
+            features=r.features(names))
 
     def build(self, world: World, model, position, yaw: float):
         raise UnbuildableObjectError(f"{model.name} is built with its table and tools (DoughKind.build_setting)")
@@ -177,8 +179,7 @@ class DoughKind:
                                      f"{lo[2] + base_z:.2f}-{hi[2] + base_z:.2f} m {platform.name} works on")
         centre = np.array([work_xy[0], work_xy[1], top])
         spot_local = np.asarray(table.feature_position("WorkSpot"), float)
-        table_position = centre - np.array([spot_local[0], spot_local[1], top + spot_local[2]])
-        table_position[2] = top
+        table_position = np.array([centre[0] - spot_local[0], centre[1] - spot_local[1], top])
         objects: Dict[str, object] = {table.scene_name: table_kind.build(world, table, table_position, 0.0)}
         body = DoughBody(world, dough, dough.start(dough_yaw), centre)
         objects[dough.scene_name] = body
@@ -227,18 +228,25 @@ def _axis_of(rpy) -> np.ndarray:
 @dataclass
 class RollRecord:
     """One time the roller came down on the dough and pressed it (its strokes), for the
-    summary: when, which way each stroke went (world angle [rad]), the volume it displaced
-    and the model's force over the steps that pressed [N]."""
+    summary: when, which way each stroke went (world angle [rad]) and how far, the volume it
+    displaced and the model's force over the steps that pressed [N]."""
 
     t_start: float
     t_end: float = math.nan
     directions: List[float] = field(default_factory=list)
+    travels: List[float] = field(default_factory=list)  # [m] how far each stroke went
     displaced_m3: float = 0.0
     forces: List[float] = field(default_factory=list)
+
+    @property
+    def direction(self) -> float:
+        """The direction of the stroke that went furthest [rad]: the roll's."""
+        return self.directions[int(np.argmax(self.travels))] if self.directions else math.nan
 
     def as_dict(self) -> dict:
         f = np.asarray(self.forces, float)
         return {"t_start": round(self.t_start, 3), "t_end": round(self.t_end, 3) if math.isfinite(self.t_end) else None,
+                "direction_deg": round(math.degrees(self.direction), 1) if self.directions else None,
                 "stroke_directions_deg": [round(math.degrees(d), 1) for d in self.directions],
                 "displaced_cm3": round(1e6 * self.displaced_m3, 3),
                 "mean_force_n": round(float(f.mean()), 3) if len(f) else 0.0,
@@ -313,6 +321,8 @@ class DoughBody:
             except DoughError as exc:  # the model cannot go on (rolled off its grid): the dough stays as it is
                 self.error = f"t={self.world.time:.2f}s: {exc}"
                 self.force = 0.0
+                self._version += 1  # what was pressed before the error is shown and measured
+                self._top = float(self.dough.h.max())
         self._refresh()
 
     def _press(self) -> None:
@@ -341,10 +351,15 @@ class DoughBody:
         e = np.array([math.cos(st.theta), math.sin(st.theta)])
         w = np.array([-e[1], e[0]])
         s = float((c - np.asarray(st.origin)) @ e)
-        if s < self._s_max - TURN_BACK:  # it goes back: a stroke the other way, from here
-            self._start_stroke(c, st.theta + math.pi)
-            st, s = self._stroke, 0.0
-            e, w = -e, -w
+        if s < self._s_max - TURN_BACK:
+            # it goes back: a stroke the other way, from the furthest point the last one
+            # reached (the strips between there and here are pressed on the way back: a
+            # first stroke aimed along the pin's normal, against the way it moved, leaves
+            # no ridge unpressed)
+            turn = np.asarray(st.origin) + self._s_max * e
+            self._start_stroke(turn, st.theta + math.pi)
+            st, w = self._stroke, -w
+            s = float((c - turn) @ -e)
         # the bottom's height over the stroke's line (w = 0) and its slope along w
         along_w = float(axis[:2] @ w)
         slope = float(axis[2] / along_w) if abs(along_w) > 1e-6 else 0.0
@@ -353,6 +368,7 @@ class DoughBody:
         moved = st.advance(s, z_line, slope)
         self._s_max = max(self._s_max, s)
         roll = self.rolls[-1]
+        roll.travels[-1] = max(roll.travels[-1], s)
         if moved > 0.0:
             roll.displaced_m3 += moved
             self._version += 1
@@ -371,6 +387,7 @@ class DoughBody:
         self._stroke = Stroke(self.dough, origin, theta, pin_length=length, pin_radius=radius)
         self._s_max = 0.0
         self.rolls[-1].directions.append(math.atan2(math.sin(theta), math.cos(theta)))
+        self.rolls[-1].travels.append(0.0)
 
     def _end_roll(self) -> None:
         if self._stroke is None:

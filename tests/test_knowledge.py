@@ -238,7 +238,7 @@ def test_emitted_specs_validate(reasoner, task, obj, robot):
         assert program.states[last].transitions == {"seen": "S.5", "pin_lost": "failure"}
         first = program.states["S.5"]
         assert first.task == "to_start" and first.transitions["circular"] == "success"
-        assert first.max_entries == 9 and first.transitions["repeats"] == "failure"  # rh:maxRepeats 8
+        assert first.max_entries == 8 and first.transitions["repeats"] == "failure"  # rh:maxRepeats 8
         assert "not round" in first.help
         assert program.monitors["circular"].variable == "dough/circularity"
         assert program.tasks["press"].tare_force and not program.tasks["roll_out"].tare_force
