@@ -239,6 +239,7 @@ class TaskController:
             if isinstance(m, lang.ExpressionMonitor) and m.variable == "FORCE" and self.force_sensor is None:
                 errors.append((f"monitors.{name}.variable", "FORCE needs force measurement; this robot has none"))
         if not errors:
+            zero = self._wrench_zero  # a check starts every task: it must not tare or hold anything
             for tname, task in self.program.tasks.items():
                 self.new_step()
                 self.start_task(tname, 0.0)
@@ -250,6 +251,7 @@ class TaskController:
             self._expr_batch = None
             self._box_limit, self._level_buffers = None, {}
             self._fast_rows = self._qp_levels = None
+            self._wrench_zero, self._held = zero, frozenset()
             self.new_step()
         if errors:
             raise lang.ProgramError(errors)

@@ -541,6 +541,12 @@ def _check_references(program: Program) -> list[tuple[str, str]]:
     if program.initial not in program.states:
         errors.append(("initial", f"unknown state {program.initial!r} (running states: "
                                   f"{', '.join(sorted(program.states))})"))
+    framed = {prim.object_frame.partition("/")[0] for prim in program.primitives.values()}
+    for tname, task in program.tasks.items():
+        for i, held in enumerate(task.holds):
+            if held in ("robot", "world") or held not in framed:
+                errors.append((f"tasks.{tname}.holds.{i}", f"{held!r} is no object the program's primitives "
+                                                            f"are on (objects: {', '.join(sorted(framed - {'robot', 'world'})) or 'none'})"))
     for name, state in program.states.items():
         path = f"states.{name}"
         task = program.tasks.get(state.task)

@@ -102,8 +102,9 @@ def measure_outline(rgb: np.ndarray, intrinsics: CameraIntrinsics, camera_pose: 
         raise DoughVisionError("the camera does not look down onto the plane at every outline pixel")
     t = (plane_height - c[2]) / rays[:, 2]
     on_plane = c[None, :2] + rays[:, :2] * t[:, None]
-    # half a pixel lost on each side: one pixel on the plane at the dough's distance
-    (cx, cy), _, _ = cv2.fitEllipse(on_plane.astype(np.float32))
+    # half a pixel lost on each side: one pixel on the plane at the dough's distance (from
+    # the outline's mean: the ellipse's centre to well under a pixel's worth of scale)
+    cx, cy = on_plane.mean(axis=0)
     pixel = float(np.linalg.norm(np.array([cx, cy, plane_height]) - c)) / intrinsics.fx
     return fit_outline(on_plane, pixel, pixels=len(contour))
 

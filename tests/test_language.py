@@ -753,3 +753,15 @@ def test_fuzz_strategy_produces_both_outcomes():
 
     probe()
     assert outcomes == {"program", "error"}
+
+
+def test_a_task_holds_only_objects_the_program_has_frames_on():
+    data = json.loads((Path(__file__).resolve().parent / "data" / "drawer_program.json").read_text())
+    ok = copy.deepcopy(data)
+    first = next(iter(ok["tasks"]))
+    ok["tasks"][first]["holds"] = ["chest"]
+    assert program_from_data(ok).tasks[first].holds == ["chest"]
+    bad = copy.deepcopy(data)
+    bad["tasks"][first]["holds"] = ["chset"]
+    with pytest.raises(ProgramError, match=r"holds.0.*'chset' is no object"):
+        program_from_data(bad)
