@@ -18,38 +18,15 @@ simulated and wall time (p50) and the control step (p50 / p95 [µs], median over
 """
 from __future__ import annotations
 
-import argparse
 import csv
 import json
-import os
-import statistics
-import subprocess
 import sys
-import tempfile
-import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from scenario_sweep import ROOT, median, sweep_main  # noqa: E402  (benchmarks/, the script's own folder)
+
 sys.path.insert(0, str(ROOT))
-
-
-def seeds_of(text: str) -> list[int]:
-    """``0-9`` or ``1,3,5`` or ``4``."""
-    out: list[int] = []
-    for part in text.split(","):
-        lo, sep, hi = part.partition("-")
-        out.extend(range(int(lo), int(hi) + 1) if sep else [int(lo)])
-    return out
-
-
-def run_trial(robot: str, seed: int, out: Path, timeout_s: float) -> None:
-    cmd = [sys.executable, "-m", "planner.cli", "run", "roll_dough", "--robot", robot, "--seed", str(seed),
-           "--out", str(out), "--overwrite", "--quiet"]
-    try:
-        subprocess.run(cmd, cwd=ROOT, timeout=timeout_s, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    except subprocess.TimeoutExpired:
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "timeout.txt").write_text(f"killed after {timeout_s:.0f} s of wall time\n")
 
 
 def _tracking(run_dir: Path) -> dict:
@@ -93,8 +70,7 @@ def trial_record(run_dir: Path) -> dict:
 
 
 def _p50(xs):
-    xs = [x for x in xs if x is not None]
-    return round(statistics.median(xs), 4) if xs else None
+    return median(xs, 4)
 
 
 def aggregate(records: list[dict]) -> dict:
@@ -125,46 +101,10 @@ def aggregate(records: list[dict]) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--robots", nargs="+", default=["panda"])
-    ap.add_argument("--seeds", default="0-9", help="e.g. 0-9 or 1,3,5 (default 0-9)")
-    ap.add_argument("--out", help="keep the runs here (default: a temporary directory)")
-    ap.add_argument("--collect", metavar="DIR", help="aggregate the <robot>_s<seed> runs in DIR; run nothing")
-    ap.add_argument("--timeout", type=float, default=1200.0, help="wall seconds per trial (default 1200)")
-    ap.add_argument("--json", action="store_true", help="print one JSON document")
-    args = ap.parse_args(argv)
-    try:
-        seeds = seeds_of(args.seeds)
-    except ValueError:
-        print(f"dough_runs: --seeds {args.seeds!r}: expected e.g. 0-9 or 1,3,5", file=sys.stderr)
-        return 2
-    report = {"benchmark": "dough_runs", "load_average_1min_at_start": round(os.getloadavg()[0], 2),
-              "cpus": os.cpu_count()}
-    if args.collect:
-        root = Path(args.collect)
-        if not root.is_dir():
-            print(f"dough_runs: --collect {root}: not a directory", file=sys.stderr)
-            return 2
-        dirs = sorted((d for d in root.iterdir() if d.is_dir() and "_s" in d.name), key=lambda d: d.name)
-    else:
-        root = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="dough_runs-"))
-        dirs = []
-        for robot in args.robots:
-            for seed in seeds:
-                d = root / f"{robot}_s{seed}"
-                t0 = time.perf_counter()
-                run_trial(robot, seed, d, args.timeout)
-                dirs.append(d)
-                print(f"dough_runs: {d.name} in {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
-    records = [trial_record(d) for d in dirs]
-    report["robots"] = aggregate(records)
-    report["trials"] = records
-    if args.json:
-        print(json.dumps(report, indent=1))
-    else:
-        for robot, e in report["robots"].items():
-            print(f"{robot}: {e['successes']}/{e['trials']} succeeded; rolls p50 {e['rolls']['p50']}")
-    return 0
+    return sweep_main(argv, name="dough_runs", task="roll_dough", doc=__doc__, default_robots=["panda"],
+                      trial_record=trial_record, aggregate=aggregate,
+                      line=lambda robot, e: f"{robot}: {e['successes']}/{e['trials']} succeeded; "
+                                            f"rolls p50 {e['rolls']['p50']}")
 
 
 if __name__ == "__main__":
