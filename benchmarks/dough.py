@@ -97,7 +97,7 @@ class _Shown:
 
     def __init__(self, dough: DoughModel):
         from perception.camera import CameraIntrinsics, Pose
-        from perception.dough_source import DoughVisionSource
+        from perception.dough_source import OVERHEAD_ROTATION, DoughVisionSource
         from sim.camera import render_with_bodies
         from sim.dough_scene import DoughBody, DoughSceneModel
         from sim.world import World
@@ -113,7 +113,7 @@ class _Shown:
         model = DoughSceneModel("dough", "dough", 0.2, 0.1, 0.02, dough.params, "table")
         self.body = DoughBody(self.world, model, dough, (0.0, 0.0, 0.75))
         intrinsics = CameraIntrinsics.from_vertical_fov(320, 240, math.radians(30.0))
-        pose = Pose(np.array([0.0, 0.0, 1.55]), np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]]))
+        pose = Pose(np.array([0.0, 0.0, 1.55]), OVERHEAD_ROTATION)
         self._render = lambda: render_with_bodies(cid, pose.position, pose.rotation, intrinsics, near=0.16, far=2.4,
                                                   shadow=False)
         self.source = DoughVisionSource("dough", intrinsics, pose, lambda: self._render(), table_height=0.75,
@@ -121,10 +121,8 @@ class _Shown:
 
     def after_roll(self) -> tuple[float, float, float, float]:
         body = self.body
-        body._version += 1  # the model changed: the next refresh shows it
-        body._shown_at = -math.inf
         t0 = time.perf_counter()
-        body._refresh()
+        body.show()  # the model changed outside the physics: the field shows it now
         t1 = time.perf_counter()
         rgb, bodies = self._render()
         t2 = time.perf_counter()

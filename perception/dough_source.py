@@ -35,7 +35,12 @@ import numpy as np
 from .camera import CameraIntrinsics, Pose
 from .dough_vision import DoughMeasurement, measure_outline
 
-__all__ = ["DoughVisionSource", "DoughLook"]
+__all__ = ["DoughVisionSource", "DoughLook", "OVERHEAD_ROTATION"]
+
+#: a camera above a table looking straight down (OpenCV axes): optical z = -world z, image
+#: down (y) = -world x, image right (x) = -world y, so image up points away from the robot
+OVERHEAD_ROTATION = np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+OVERHEAD_ROTATION.flags.writeable = False
 
 _NAN_FRAME = (np.full(3, np.nan), np.full((3, 3), np.nan))
 

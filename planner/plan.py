@@ -299,16 +299,14 @@ def dough_vision_source(kb, model, obj: str):
                            f"in 16-4096 px and rh:verticalFieldOfView in (0.05, 3) rad")
     intrinsics = CameraIntrinsics.from_vertical_fov(int(w), int(h), float(vfov))
     volume = r.number(RH[obj[3:] if obj.startswith("rh:") else obj], "volume", math.nan)
-    # looking down: optical z = -world z, image down (y) = -world x, image right (x) = -world y
-    rotation = np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 
     def make(scene, truth):
         from perception.camera import Pose
-        from perception.dough_source import DoughVisionSource
+        from perception.dough_source import OVERHEAD_ROTATION, DoughVisionSource
         from sim.camera import render_with_bodies
 
         body = scene.objects[model.scene_name]
-        pose = Pose.of(body.centre + offset, rotation)
+        pose = Pose.of(body.centre + offset, OVERHEAD_ROTATION)
         own = [scene.robot.id] + [o.id for o in scene.objects.values() if getattr(o.model, "free_body", False)]
 
         def render():

@@ -298,13 +298,22 @@ class DoughBody:
         p.setCollisionFilterGroupMask(body, -1, 0, 0, physicsClientId=self._cid)  # a picture, not a solid
         return body
 
+    def show(self) -> None:
+        """Show the dough as its model is now, at once (the model was changed outside the
+        physics: a benchmark rolling it directly)."""
+        self._version += 1
+        self._top = float(self.dough.h.max())
+        self._remake()
+
     def _refresh(self) -> None:
-        """Show the dough as it is now when it changed and that was not done lately: the
-        body is made anew.  (Replacing the field in place, ``replaceHeightfieldIndex``,
-        updated what cameras saw in some runs and not in others: seed 0 of the panda run
-        kept showing the dough as it started.)"""
-        if self._version == self._shown_version or self.world.time - self._shown_at < REFRESH_PERIOD:
-            return
+        """Show the dough as it is now when it changed and that was not done lately.
+        (Replacing the field in place, ``replaceHeightfieldIndex``, updated what cameras saw
+        in some runs and not in others: seed 0 of the panda run kept showing the dough as it
+        started.)"""
+        if self._version != self._shown_version and self.world.time - self._shown_at >= REFRESH_PERIOD:
+            self._remake()
+
+    def _remake(self) -> None:
         p.removeBody(self.id, physicsClientId=self._cid)
         self.id = self._create()
         self._shown_version, self._shown_at = self._version, self.world.time
