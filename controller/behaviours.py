@@ -61,6 +61,13 @@ class Behaviour:
     def start(self, y0: float) -> None:
         """Called when the task becomes active, with the expression's current value."""
 
+    def carry_over(self, elapsed: float) -> bool:
+        """The constraint stays active in the next task, which starts ``elapsed`` [s] after
+        this behaviour started: True if it goes on as it was (a set-point profile or a force
+        ramp on its own clock, a filtered velocity), False if it starts anew (``start``).
+        A stateless behaviour starts anew, which is the same."""
+        return False
+
     def bounds(self, m: Measurement) -> tuple[float, float]:
         raise NotImplementedError
 
@@ -76,8 +83,10 @@ class _SetpointMixin:
         self.trajectory = trajectory  # (max_velocity, max_acceleration) or None
         self._profile = None
         self._yd = target
+        self._clock = 0.0  # [s] added to the task's time: how long the profile ran in earlier tasks
 
     def start(self, y0: float) -> None:
+        self._clock = 0.0
         if self.hold_current:
             self.target = y0
         if self.trajectory is not None:
@@ -85,12 +94,21 @@ class _SetpointMixin:
             self._profile = TrapezoidalProfile(y0, self.target, vmax, amax)
         self._yd = y0 if self._profile is not None else self.target
 
+    def carry_over(self, elapsed: float) -> bool:
+        # a set-point held where the task started is taken anew; a profile towards a fixed
+        # target goes on (restarted from the measured value, a gripper squeezing a part
+        # would be told to stop closing, and let go)
+        if self.hold_current:
+            return False
+        self._clock += elapsed
+        return True
+
     def sample(self, t: float) -> tuple[float, float]:
         """The set-point and its rate at ``t`` [s] since the task started (the profile's,
         or the constant target); remembered for :meth:`setpoint`."""
         if self._profile is None:
             return self.target, 0.0
-        self._yd, vd = self._profile.sample(t)
+        self._yd, vd = self._profile.sample(t + self._clock)
         return self._yd, vd
 
     def setpoint(self) -> float:
@@ -117,6 +135,9 @@ class MoveToward(Behaviour):
     def start(self, y0):
         self._v = 0.0
 
+    def carry_over(self, elapsed):
+        return True  # the filtered velocity goes on: no stop between two tasks moving alike
+
     def bounds(self, m):
         # exact discretisation of v̇ = K (v_d − v): smooth start, then the commanded rate
         self._v += (1.0 - math.exp(-self.pole * m.dt)) * (self.velocity - self._v)
@@ -137,14 +158,20 @@ class PhysicalInteraction(Behaviour):
         self.trajectory = trajectory
         self._profile = None
         self._fd = force
+        self._clock = 0.0
 
     def start(self, y0):
         self._profile = None  # force ramps start from zero applied force
+        self._clock = 0.0
         if self.trajectory is not None:
             self._profile = TrapezoidalProfile(0.0, self.force, *self.trajectory)
 
+    def carry_over(self, elapsed):
+        self._clock += elapsed  # the ramp goes on: the press does not let up between tasks
+        return True
+
     def bounds(self, m):
-        fd = self._profile.sample(m.t)[0] if self._profile is not None else self.force
+        fd = self._profile.sample(m.t + self._clock)[0] if self._profile is not None else self.force
         self._fd = fd
         ref = self.pole * (fd - m.force) / self.contact_stiffness - m.rate_ff
         return ref, ref

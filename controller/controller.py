@@ -636,6 +636,9 @@ class TaskController:
     def start_task(self, task_name: str, t: float) -> None:
         """Activate a task at time ``t`` [s]: bind behaviours, start trajectory generators."""
         task = self.program.tasks[task_name]
+        # a constraint that stays active keeps its behaviour (Behaviour.carry_over)
+        ending = {(r.level, r.name, r.expression): r.behaviour for r in self._rows}
+        elapsed = t - self._t0
         self.task_name = task_name
         self._t0 = t
         self._held = frozenset(task.holds)
@@ -669,10 +672,12 @@ class TaskController:
                 else:
                     targets = [(c.expression, cname, None)]
                 for key, row_name, k in targets:
-                    behaviour = self._make_behaviour(c, key, k)
-                    if behaviour is None:
-                        continue
-                    behaviour.start(self.expression_value(key).value)
+                    behaviour = ending.pop((level, row_name, key), None)
+                    if behaviour is None or not behaviour.carry_over(elapsed):
+                        behaviour = self._make_behaviour(c, key, k)
+                        if behaviour is None:
+                            continue
+                        behaviour.start(self.expression_value(key).value)
                     if level == "safety" and isinstance(behaviour, bh.PositionLimit) and k is not None:
                         # a joint position limit bounds the variable itself
                         self._box_limit = (self._box_limit or []) + [_JointBlock(

@@ -375,6 +375,9 @@ Monitor = Annotated[Union[ExpressionMonitor, ExternalMonitor, AllMonitor, AnyMon
 class Task(_Strict):
     """Constraints at three priorities (names in the program's ``constraints``) and monitors.
 
+    A constraint that the next task lists too, at the same level, goes on across the
+    transition (its trajectory is not restarted: ``controller.behaviours.Behaviour.carry_over``).
+
     ``support`` names what a legged robot stands on while the task runs: ``double`` (both
     soles, the default), ``left`` or ``right`` (one sole: the other swings).  The task's own
     constraints do not read it; it selects which of the platform's balance templates its

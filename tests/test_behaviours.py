@@ -219,6 +219,46 @@ def test_physical_interaction_force_ramp_starts_from_zero():
         assert b.setpoint() == pytest.approx(fd)
 
 
+def test_a_profile_carried_into_the_next_task_goes_on_where_it_was():
+    """A constraint that stays active from one task to the next keeps its set-point's
+    profile, on its own clock (restarted from the measured value, a gripper squeezing a
+    part was told to stop closing and let the part go)."""
+    prof = TrapezoidalProfile(0.08, 0.0, 0.04, 0.2)
+    b = bh.Positioning(0.0, pole=2.0, trajectory=(0.04, 0.2))
+    b.start(0.08)
+    b.bounds(m(y=0.07, t=0.7))
+    assert b.carry_over(0.7)  # the next task starts 0.7 s after this one did
+    for t in (0.0, 0.3, prof.duration):  # the next task's time
+        yd, vd = prof.sample(0.7 + t)
+        assert b.bounds(m(y=0.06, t=t))[0] == pytest.approx(vd + 2.0 * (yd - 0.06))
+    assert b.carry_over(5.0) and b.bounds(m(y=0.01, t=0.0))[0] == pytest.approx(2.0 * (0.0 - 0.01))
+    # a new start plans anew from the value given
+    b.start(0.05)
+    assert b.bounds(m(y=0.05, t=0.0)) == pytest.approx((0.0, 0.0))
+
+
+def test_a_setpoint_held_where_the_task_started_is_taken_anew():
+    b = bh.Positioning(None, pole=2.0)  # rh:target "current"
+    b.start(0.3)
+    assert not b.carry_over(1.0)
+    b.start(0.5)
+    assert b.bounds(m(y=0.5)) == pytest.approx((0.0, 0.0))
+
+
+def test_a_force_ramp_and_a_filtered_velocity_are_carried_on():
+    ramp = TrapezoidalProfile(0.0, 8.0, 4.0, 8.0)
+    press = bh.PhysicalInteraction(8.0, pole=5.0, contact_stiffness=1000.0, trajectory=(4.0, 8.0))
+    press.start(0.0)
+    assert press.carry_over(0.5)
+    press.bounds(m(force=1.0, t=0.2))
+    assert press.setpoint() == pytest.approx(ramp.sample(0.7)[0])  # not back at zero force
+    move = bh.MoveToward(0.3, pole=10.0)
+    move.start(0.0)
+    v = [move.bounds(m())[0] for _ in range(30)][-1]
+    assert move.carry_over(0.25) and move.bounds(m())[0] > v  # no stop between the tasks
+    assert not bh.PositionLimit(0.0, 1.0, pole=5.0).carry_over(1.0)  # stateless: built anew
+
+
 def test_compliant_positioning_yields_by_force_over_stiffness():
     k, K = 500.0, 2.0
     b = bh.CompliantPositioning(0.1, stiffness=k, pole=K)

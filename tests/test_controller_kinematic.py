@@ -607,3 +607,36 @@ def test_a_name_order_with_continuous_joints_sets_every_joint():
             expected[joint.idx_q:joint.idx_q + joint.nq] = (np.cos(v), np.sin(v)) if joint.nq == 2 else v
         assert np.array_equal(kin.q, expected)
         assert kin.joint_positions() == pytest.approx(dict(zip(names, values)))
+
+
+def test_a_constraint_in_two_tasks_in_a_row_keeps_its_trajectory(urdf, drawer):
+    """approach_x (a trajectory to the handle) is in the approach task and again in the
+    next one: there its set-point goes on from where it was, it does not start again from
+    the measured value; a constraint only the next task has starts there."""
+    data = drawer.model_dump(mode="json", exclude_unset=True)
+    data["tasks"]["approach_more"] = dict(data["tasks"]["approach"], primary=[
+        "align_grasp_axis", "normal_perp_x", "normal_perp_y", "approach_x", "approach_y", "approach_z", "close_gripper"])
+    program = program_from_data(data)
+    kin = make_kinematics(urdf)
+    ctrl = make_controller(kin, program, "daqp")
+    q = np.array(START, float)
+    set_q(kin, q)
+    ctrl.check()
+    ctrl.new_step(np.zeros(kin.n))
+    ctrl.start_task("approach", 0.0)
+    t, qdot = 0.0, np.zeros(kin.n)
+    for _ in range(60):  # 0.5 s: the profiles are under way
+        set_q(kin, q)
+        ctrl.new_step(qdot)
+        qdot = np.asarray(ctrl.step(t, DT).qdot, float)
+        q, t = q + qdot * DT, t + DT
+    set_q(kin, q)
+    ctrl.new_step(qdot)
+    x_before = ctrl.last_setpoints["approach_x"]
+    measured = ctrl.expression_value("grasp_on_handle_x").value
+    ctrl.start_task("approach_more", t)
+    ctrl.step(t, DT)
+    assert ctrl.last_setpoints["approach_x"] == pytest.approx(x_before, abs=1e-3)
+    assert abs(ctrl.last_setpoints["approach_x"] - measured) > 5e-3  # it is not the restart's
+    finger = ctrl.expression_value("finger_distance").value
+    assert ctrl.last_setpoints["close_gripper"] == pytest.approx(finger)  # new here: starts at the value
