@@ -210,7 +210,7 @@ def test_action_sequences(reasoner):
         "open_lower_tray_approach", "open_lower_tray_grasp", "open_lower_tray_open", "let_go",
         "open_upper_cover_reach_lip", "open_upper_cover_lift", "push_power_button_come_out",
         "push_power_button_reach_button", "push_power_button_press", "push_power_button_release"]
-    assert names("roll_dough") == ["approach_pin", "descend", "grasp", "lift", "to_start", "press", "roll_out", "lift_off", "recentre", "press_again", "roll_back", "lift_off_again", "look"]
+    assert names("roll_dough") == ["raise_tool", "approach_pin", "descend", "grasp", "lift", "to_start", "press", "roll_out", "lift_off", "recentre", "press_again", "roll_back", "lift_off_again", "look"]
     assert names("operate_printer") == [n.replace("/", "_") for n in reasoner.kb.actions("operate_printer", expand=True)]
     tray = reasoner.actions("operate_printer")["actions"][8]  # open_lower_tray_open
     frames = {b["role"]: b["frame"] for b in tray["bound"]}
@@ -233,10 +233,10 @@ def test_emitted_specs_validate(reasoner, task, obj, robot):
     jsonschema.Draft202012Validator(json_schema()).validate(data)
     program = program_from_data(data)
     assert len(program.states) == len(reasoner.actions(task, obj=obj)["actions"])
-    if task == "roll_dough":  # the pick-up once, then the round (from to_start, rh:repeatFrom) until circular
+    if task == "roll_dough":  # the hand up and the pick-up once, then the round (from to_start, rh:repeatFrom) until circular
         last = f"S.{len(program.states)}"
-        assert program.states[last].transitions == {"seen": "S.5", "pin_lost": "failure"}
-        first = program.states["S.5"]
+        assert program.states[last].transitions == {"seen": "S.6", "pin_lost": "failure"}
+        first = program.states["S.6"]
         assert first.task == "to_start" and first.transitions["circular"] == "success"
         assert first.max_entries == 8 and first.transitions["repeats"] == "failure"  # rh:maxRepeats 8
         assert "not round" in first.help

@@ -180,7 +180,7 @@ def test_ordered_actions(kb):
     assert kb.actions("open_door") == ["approach", "grasp", "swing"]
     assert kb.actions("operate_printer") == ["search", "navigate", "look", "open_lower_tray", "let_go",
                                              "open_upper_cover", "push_power_button"]
-    assert kb.actions("roll_dough") == ["approach_pin", "descend", "grasp", "lift", "to_start", "press", "roll_out", "lift_off", "recentre", "press_again", "roll_back", "lift_off_again", "look"]
+    assert kb.actions("roll_dough") == ["raise_tool", "approach_pin", "descend", "grasp", "lift", "to_start", "press", "roll_out", "lift_off", "recentre", "press_again", "roll_back", "lift_off_again", "look"]
     assert kb.actions("operate_printer", expand=True)[6:9] == [
         "open_lower_tray/approach", "open_lower_tray/grasp", "open_lower_tray/open"]
     assert (RH.roll_dough, RH.repeatUntil, RH.rd_circular) in kb.graph
