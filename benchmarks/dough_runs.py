@@ -60,6 +60,8 @@ def trial_record(run_dir: Path) -> dict:
                final_thickness_mm=round(1e3 * dough["final"]["mean_thickness_m"], 2) if dough.get("final") else None,
                volume_drift=dough.get("volume_drift"), model_error=dough.get("model_error"),
                force_rms_n=tracking.get("rms_error_n"), force_rms_fraction=tracking.get("rms_error_fraction"),
+               # where the force is regulated: the pin not held up at its guide (planner.dough_report)
+               force_rms_regulated_fraction=tracking.get("regulated", {}).get("rms_error_fraction"),
                axis_error_max_mm=round(1e3 * vision["axis_error_max_m"], 2) if vision.get("axis_error_max_m") else None,
                vision_ms_p50=vision.get("ms_per_image_p50"),
                sim_time_s=s["sim_time_s"], wall_time_s=s["wall_time_s"], control_step_us=s.get("controller_step_us", {}))
@@ -88,6 +90,9 @@ def aggregate(records: list[dict]) -> dict:
             "force_rms_fraction": {"p50": _p50([r.get("force_rms_fraction") for r in rs]),
                                    "max": max((r["force_rms_fraction"] for r in rs if r.get("force_rms_fraction")), default=None)},
             "force_rms_n_p50": _p50([r.get("force_rms_n") for r in rs]),
+            "force_rms_regulated_fraction": {"p50": _p50([r.get("force_rms_regulated_fraction") for r in rs]),
+                                             "max": max((r["force_rms_regulated_fraction"] for r in rs
+                                                         if r.get("force_rms_regulated_fraction")), default=None)},
             "volume_drift_max": max((r["volume_drift"] for r in rs if r.get("volume_drift") is not None), default=None),
             "axis_error_mm": {"p50": _p50([r.get("axis_error_max_mm") for r in rs]),
                               "max": max((r["axis_error_max_mm"] for r in rs if r.get("axis_error_max_mm")), default=None)},

@@ -11,7 +11,12 @@ The force tracking error is the RMS of the measured force along the press (the c
 ``force.<constraint>`` column) minus its set-point, over the control steps of the states
 that roll (their task presses and moves along: a ``physical_interaction`` and a
 ``move_toward`` constraint) while the pin is on the dough (the model's force is positive:
-``scene.<dough>/rolling_force``); as a fraction of the set-point too.
+``scene.<dough>/rolling_force``); as a fraction of the set-point too.  It is also given over
+the steps where the force is regulated (``regulated``): those where no position limit of the
+rolling task's own (a geometric expression: the pin's guide over the dough) is within
+``AT_LIMIT`` of its bound.  Where the dough is thinner than the pin, held at its guide,
+can press it at the set-point, the limit holds the pin up and the force is what the dough
+gives there, by design.
 """
 from __future__ import annotations
 
@@ -20,7 +25,9 @@ from typing import Optional
 
 import numpy as np
 
-__all__ = ["rolls_record", "force_tracking"]
+__all__ = ["rolls_record", "force_tracking", "AT_LIMIT"]
+
+AT_LIMIT = 1e-3  #: [m or rad] a position limit this near its bound holds the motion
 
 
 def _records(sensing: dict) -> tuple[Optional[dict], Optional[dict]]:
@@ -68,6 +75,8 @@ def _number(value) -> float:
 def force_tracking(program, header: list, rows: list) -> dict:
     """The press force's tracking error per ``physical_interaction`` constraint (module
     docstring): set-point, RMS error [N], that over the set-point, the steps it is over."""
+    from controller.language import GeometricExpression
+
     contact = next((i for i, h in enumerate(header) if h.startswith("scene.") and h.endswith("/rolling_force")), None)
     if contact is None:
         return {}
@@ -75,20 +84,44 @@ def force_tracking(program, header: list, rows: list) -> dict:
     rolling = {name for name, task in program.tasks.items()
                if {"move_toward", "physical_interaction"} <= {program.constraints[c].behaviour for c in task.primary}}
     rolling_states = {s for s, st in program.states.items() if st.task in rolling}
+    # per rolling state: (column, lower, upper) of its task's own position limits on geometry
+    limits = {}
+    for s, st in program.states.items():
+        if s in rolling_states:
+            task = program.tasks[st.task]
+            limits[s] = [(header.index(c.expression), c.lower, c.upper)
+                         for c in map(program.constraints.get, task.safety + task.primary)
+                         if c is not None and c.behaviour == "position_limit" and c.expression in header
+                         and isinstance(program.expressions[c.expression], GeometricExpression)]
+
+    def at_limit(row) -> bool:
+        for col, lo, hi in limits.get(row[state_col], ()):
+            y = _number(row[col])
+            if (isinstance(lo, (int, float)) and y - lo < AT_LIMIT) or (isinstance(hi, (int, float)) and hi - y < AT_LIMIT):
+                return True
+        return False
+
     out = {}
     for name, c in program.constraints.items():
         if c.behaviour != "physical_interaction" or f"force.{name}" not in header or not c.force:
             continue
         fi, si = header.index(f"force.{name}"), header.index(f"setpoint.{name}")
-        err = []
+        err, free = [], []
         for row in rows:
             if state_col is not None and row[state_col] not in rolling_states:
                 continue
             f, sp, model = _number(row[fi]), _number(row[si]), _number(row[contact])
             if math.isfinite(f) and math.isfinite(sp) and model > 0.0:
                 err.append(f - sp)
+                free.append(state_col is None or not at_limit(row))
         if err:
-            rms = float(np.sqrt(np.mean(np.square(err))))
-            out[name] = {"set_point_n": float(c.force), "rms_error_n": round(rms, 3),
-                         "rms_error_fraction": round(rms / abs(float(c.force)), 4), "steps": len(err)}
+            out[name] = {"set_point_n": float(c.force), **_rms(err, c.force),
+                         "regulated": _rms([e for e, ok in zip(err, free) if ok], c.force)}
     return out
+
+
+def _rms(err: list, set_point: float) -> dict:
+    if not err:
+        return {"rms_error_n": None, "rms_error_fraction": None, "steps": 0}
+    rms = float(np.sqrt(np.mean(np.square(err))))
+    return {"rms_error_n": round(rms, 3), "rms_error_fraction": round(rms / abs(float(set_point)), 4), "steps": len(err)}

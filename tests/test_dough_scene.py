@@ -207,6 +207,37 @@ def test_the_report_pairs_rolls_with_the_looks_after_them():
     assert rolls_record({"dough_vision": sensing["dough_vision"]}, 15.0) is None
 
 
+def test_the_force_tracking_counts_the_steps_on_the_dough_and_those_where_it_is_regulated():
+    """Over the rolling states' steps with the pin on the dough (model force > 0); regulated:
+    those where the pin is not held at its guide (the task's position limit on geometry)."""
+    from controller.language import program_from_data
+    from planner.dough_report import force_tracking
+
+    program = program_from_data({
+        "robohow": 1, "name": "p",
+        "primitives": {"up": {"object_frame": "world", "entity": {"type": "plane", "normal": {"x": 0, "y": 0, "z": 1}}},
+                       "tool": {"object_frame": "robot/tool", "entity": {"type": "point"}}},
+        "expressions": {"height": {"type": "point_plane_distance", "p1": "up", "p2": "tool"},
+                        "along": {"type": "point_plane_distance", "p1": "up", "p2": "tool"}},
+        "constraints": {"press": {"expression": "height", "behaviour": "physical_interaction", "force": -10.0},
+                        "roll": {"expression": "along", "behaviour": "move_toward", "velocity": 0.05},
+                        "guide": {"expression": "height", "behaviour": "position_limit", "lower": 0.03}},
+        "tasks": {"rolling": {"safety": ["guide"], "primary": ["press", "roll"]},
+                  "idle": {"primary": ["roll"]}},
+        "states": {"S.1": {"task": "rolling", "timeout": 1, "transitions": {"timeout": "S.2"}},
+                   "S.2": {"task": "idle", "timeout": 1, "transitions": {"timeout": "done"}}},
+        "initial": "S.1", "success": ["done"], "failure": ["fail"]})
+    header = ["t", "state", "height", "force.press", "setpoint.press", "scene.dough/rolling_force"]
+    rows = [[0.0, "S.1", 0.040, -8.0, -10.0, 8.0],   # pressing, free: error 2
+            [0.1, "S.1", 0.040, -12.0, -10.0, 12.0],  # free: error -2
+            [0.2, "S.1", 0.0305, -4.0, -10.0, 4.0],   # at the guide: error 6, not regulated
+            [0.3, "S.1", 0.050, -0.5, -10.0, 0.0],    # off the dough: not counted
+            [0.4, "S.2", 0.040, 0.0, "", 3.0]]        # not a rolling state
+    out = force_tracking(program, header, rows)["press"]
+    assert out["steps"] == 3 and out["rms_error_n"] == pytest.approx(math.sqrt((4 + 4 + 36) / 3), abs=1e-3)
+    assert out["regulated"] == {"rms_error_n": 2.0, "rms_error_fraction": 0.2, "steps": 2}
+
+
 @pytest.mark.sweep
 @pytest.mark.parametrize("obj", ["dough", "small_dough"])
 def test_panda_rolls_a_dough_round(tmp_path, obj):

@@ -99,8 +99,9 @@ def test_no_force_sensing_no_force_behaviour(reasoner):
     """The issue's example: roll dough on pr2 needs force sensing at the tool, which it lacks."""
     f = reasoner.feasibility("roll_dough", robot="pr2")
     assert not f.feasible
-    # the presses and the rolls need the force; picking the pin up and moving it do not
-    assert [a.name for a in f.actions if not a.feasible] == ["press", "roll_out", "press_again", "roll_back"]
+    # the presses and the rolls need the force, and so does the descent onto the pin (it stops
+    # where the hand is down on the pin: TALOS' palm meets the roller above its axis); moving it does not
+    assert [a.name for a in f.actions if not a.feasible] == ["descend", "press", "roll_out", "press_again", "roll_back"]
     chains = {render_chain(c) for c in next(a for a in f.actions if a.name == "roll_out").missing}
     assert ("constraint press_down -> behaviour physical_interaction -> needs PhysicalInteractionControl"
             " -> needs ForceSensingAtTool -> pr2 has no ToolWrenchSensor") in {c.split(" (")[0] for c in chains}
