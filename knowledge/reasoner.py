@@ -158,6 +158,9 @@ def render_chain(chain: list[dict]) -> str:
         elif kind == "too_thick":
             parts.append(f"grasps {step['link']}, {step['thickness']:g} m thick: {step['robot']}'s gripper opens "
                          f"{step['opening']:g} m")
+        elif kind == "no_work_surface":
+            parts.append(f"{step['object']} rests on {step['support']}: {step['robot']} has no rh:workSurfaceRegion "
+                         "(where its tool works on a table top, and so where it stands at one)")
         elif kind == "not_derived":
             parts.append(f"the reasoner did not derive {step['capability']} for {step['robot']}")
         else:  # a step kind added to the rules but not here
@@ -197,6 +200,9 @@ def _remedy(leaf: dict) -> str:
     if kind == "too_thick":
         return (f"a handle thinner than {leaf['opening'] - 0.01:g} m, or a gripper that opens more than "
                 f"{leaf['thickness'] + 0.01:g} m")
+    if kind == "no_work_surface":
+        return (f"give {leaf['robot']} a rh:workSurfaceRegion (where its tool works on {leaf['support']}'s top, "
+                "in its base frame)")
     if kind == "no_feature":
         return (f"describe the {leaf['role']} feature of {leaf['object']}" + _gloss(leaf.get("comment"))
                 + " in its model (robohow kb add)")

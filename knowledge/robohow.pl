@@ -324,6 +324,20 @@ missing_chain(T, O, _R, A, _Lacking, _Unbound, 1, [uses([A]), Problem]) :-
     part_motion_problem(T, O, A, Problem).
 missing_chain(T, O, R, A, _Lacking, _Unbound, 1, [uses([A]), Problem]) :-
     grasp_problem(T, O, R, A, Problem).
+missing_chain(T, O, R, A, _Lacking, _Unbound, 1, [uses([A]), Problem]) :-
+    work_surface_problem(T, O, R, A, Problem).
+
+%!  work_surface_problem(+Task, +Object, +Robot, +Action, -Problem) is semidet.
+%   An object that rests on a support (rh:restsOn: the dough on its table) is worked on where
+%   the robot's tool works on a table top (rh:workSurfaceRegion: where the scene puts the
+%   robot); a robot without one cannot be placed at the table: no_work_surface(Object,
+%   Support, Robot), told at the task's first action.
+work_surface_problem(T, O, R, A, no_work_surface(X, S, R)) :-
+    triple(T, rh:hasAction, A),
+    \+ ( triple(T, rh:hasAction, B), lit(B, rh:actionIndex, IB), lit(A, rh:actionIndex, IA), IB < IA ),
+    bound_objects(T, O, Objects),
+    member(X, Objects), triple(X, rh:restsOn, S),
+    \+ triple(R, rh:workSurfaceRegion, _), !.
 
 %!  capability_chain(+X, +Robot, +C, -Len, -Chain) is nondet.
 %   The capability C that X needs (through what it uses) and Robot lacks, explained.
@@ -521,6 +535,8 @@ step_json(no_moving_joint(L), [json([step=no_moving_joint, link=LN])|T], T) :-
     name_of(L, LN).
 step_json(too_thick(L, Th, R, Max), [json([step=too_thick, link=LN, thickness=Th, robot=RN, opening=Max])|T], T) :-
     name_of(L, LN), name_of(R, RN).
+step_json(no_work_surface(X, S, R), [json([step=no_work_surface, object=XN, support=SN, robot=RN])|T], T) :-
+    name_of(X, XN), name_of(S, SN), name_of(R, RN).
 step_json(not_derived(R, C), [json([step=not_derived, robot=RN, capability=CN])|T], T) :-
     name_of(R, RN), name_of(C, CN).
 

@@ -101,12 +101,16 @@ def test_no_force_sensing_no_force_behaviour(reasoner):
     assert not f.feasible
     # the presses and the rolls need the force, and so does the descent onto the pin (it stops
     # where the hand is down on the pin: TALOS' palm meets the roller above its axis); moving it does not
-    assert [a.name for a in f.actions if not a.feasible] == ["descend", "press", "roll_out", "press_again", "roll_back"]
+    assert [a.name for a in f.actions if not a.feasible] == ["raise_tool", "descend", "press", "roll_out", "press_again", "roll_back"]
+    # (and the first: where it would stand at the table is not known, told once)
+    assert [render_chain(c) for c in f.actions[0].missing] == [
+        "dough rests on table: pr2 has no rh:workSurfaceRegion (where its tool works on a table top, and so where it stands at one)"]
     chains = {render_chain(c) for c in next(a for a in f.actions if a.name == "roll_out").missing}
     assert ("constraint press_down -> behaviour physical_interaction -> needs PhysicalInteractionControl"
             " -> needs ForceSensingAtTool -> pr2 has no ToolWrenchSensor") in {c.split(" (")[0] for c in chains}
     assert any("behaviour force_limit -> needs ForceLimitControl -> needs ForceSensingAtTool" in c for c in chains)
-    assert f.remedies()[0].startswith("give pr2 a ToolWrenchSensor")
+    assert f.remedies()[0].startswith("give pr2 a rh:workSurfaceRegion")
+    assert f.remedies()[1].startswith("give pr2 a ToolWrenchSensor")
     # the panda measures joint torques: it can
     assert reasoner.feasibility("roll_dough", robot="panda").feasible
 
