@@ -109,10 +109,14 @@ def plot_expressions(path: Path, program: Program, header: list[str], rows: list
             continue
         panels[EXPRESSIONS[expr.type].unit].append(name)
     scene_all = [h for h in header if h.startswith("scene.")]
-    force_cols = [h for h in scene_all if "force" in h or "contact" in h]  # [N]
+    # what a legged robot stands on gets a panel of its own: its hundreds of newtons would
+    # flatten the tracking of a 15 N press
+    sole_cols = [h for h in scene_all if h.endswith("sole_force")]
+    force_cols = [h for h in scene_all if ("force" in h or "contact" in h) and h not in sole_cols]  # [N]
     force_cols += [h for h in header if h.startswith("force.")]  # along force-using constraints
-    scene_cols = [h for h in scene_all if h not in force_cols]
-    n_panels = sum(1 for v in panels.values() if v) + (1 if scene_cols else 0) + (1 if force_cols else 0)
+    scene_cols = [h for h in scene_all if h not in force_cols and h not in sole_cols]
+    n_panels = (sum(1 for v in panels.values() if v) + (1 if scene_cols else 0) + (1 if force_cols else 0)
+                + (1 if sole_cols else 0))
     fig, axes = plt.subplots(n_panels, 1, figsize=(10, 3.2 * n_panels), sharex=True, squeeze=False)
     axes = axes[:, 0]
 
@@ -151,7 +155,7 @@ def plot_expressions(path: Path, program: Program, header: list[str], rows: list
         ax.set_ylabel("[m]" if unit == "m" else "[rad]")
         ax.legend(loc="upper right", fontsize=7, ncol=2)
         ax.grid(alpha=0.3)
-    for cols, label in ((scene_cols, "scene"), (force_cols, "[N]")):
+    for cols, label in ((scene_cols, "scene"), (force_cols, "[N]"), (sole_cols, "soles [N]")):
         if not cols:
             continue
         ax = axes[ax_i]
