@@ -247,7 +247,9 @@ NEW_PLATFORM_AND_TASK = """\
 rh:my_arm a owl:NamedIndividual, rh:Platform ;
     rdfs:label "my arm" ;
     rh:controlFramework rh:robohow_qp ;
-    rh:hasComponent rh:my_arm_arm, rh:my_arm_gripper, rh:my_arm_wrist_ft, rh:my_arm_grip_force .
+    rh:hasComponent rh:my_arm_arm, rh:my_arm_gripper, rh:my_arm_wrist_ft, rh:my_arm_grip_force ;
+    rh:workSurfaceRegion rh:my_arm_table .
+rh:my_arm_table a owl:NamedIndividual, rh:Region ; rh:x 0.4 ; rh:y 0.0 ; rh:z 0.0 ; rh:depth 0.04 ; rh:width 0.04 ; rh:height 0.0 .
 rh:my_arm_arm a owl:NamedIndividual, rh:Arm ; rh:dof 6 .
 rh:my_arm_gripper a owl:NamedIndividual, rh:ParallelGripper ; rh:dof 1 .
 rh:my_arm_wrist_ft a owl:NamedIndividual, rh:ForceTorqueSensor ; rh:mountedAt rh:wrist .
@@ -336,7 +338,8 @@ def test_a_new_platform_and_a_new_task_reusing_shipped_specs_are_accepted(tmp_pa
     layer.mkdir()
     (layer / "my_arm.ttl").write_text(NEW_PLATFORM_AND_TASK)
     assert main(["feasible", "stretch", "--robot", "my_arm", "--kb", str(layer)]) == 0
-    # it has a wrist F/T sensor (the press) and grip force sensing (picking the pin up)
+    # it has a wrist F/T sensor (the press), grip force sensing (picking the pin up) and a
+    # work surface (where it stands at the table)
     assert main(["feasible", "roll_dough", "--robot", "my_arm", "--kb", str(layer)]) == 0
     assert main(["feasible", "roll_dough", "--robot", "pr2", "--kb", str(layer)]) == 1  # pr2 unchanged
     kb = load_layered(layer)
