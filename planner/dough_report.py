@@ -14,8 +14,8 @@ that roll (their task presses and moves along: a ``physical_interaction`` and a
 ``scene.<dough>/rolling_force``); as a fraction of the set-point too.  It is also given over
 the steps where the force is regulated (``regulated``): those where no position limit of the
 rolling task's own (a geometric expression: the pin's guide over the dough) is within
-``AT_LIMIT`` of its bound.  Where the dough is thinner than the pin, held at its guide,
-can press it at the set-point, the limit holds the pin up and the force is what the dough
+``AT_LIMIT`` of its bound.  Where the dough is too thin for the pin, held at its guide, to
+be pressed at the set-point, the limit holds the pin up and the force is what the dough
 gives there, by design.
 """
 from __future__ import annotations
