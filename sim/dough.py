@@ -54,6 +54,9 @@ import numpy as np
 __all__ = ["DoughParameters", "DoughModel", "RollResult", "DoughError", "Stroke", "Outline"]
 
 
+EXTRUDE_WINDOW = 24  #: columns an extrusion looks past where the lanes' edges were last time
+
+
 class DoughError(ValueError):
     """Parameters or a roll that the model cannot take (named in the message)."""
 
@@ -280,6 +283,9 @@ class Stroke:
         self._column_reach = np.maximum.accumulate(finite.max(axis=0)) if width else np.zeros(0)
         self.front = 0.0  # [m] along e_u: the centre of the next strip to press
         self._last_z: float | None = None  # the height the last strip was pressed at
+        # per lane, the column of its edge at the last extrusion (-1: not yet known): the next
+        # extrusion looks that far ahead and a little more first (Stroke._extrude)
+        self._edge_hint = np.full(self.n_lanes, -1, dtype=np.int64)
 
     def _strip(self, lo: float, hi: float) -> tuple[int, int]:
         return tuple(int(i) for i in np.searchsorted(self.us, [lo, hi], side="right"))
@@ -374,17 +380,34 @@ class Stroke:
         """Put each lane's ``share`` [m³] at its edge ahead of ``behind`` [m along the roll]
         (module docstring): from the lane's first empty cell on (and the one before it, if
         thinner), cells are filled up to the lane's ``thickness`` [m] (what the pin left of
-        its strip), one after the other."""
-        p = self.model.params
-        area = p.cell ** 2
+        its strip), one after the other.
+
+        The lanes' edges move on as the pin does, so the columns from the pin to a little
+        past where they were last time (``EXTRUDE_WINDOW``) are looked at first; only when
+        an edge or the fill does not lie within them is the rest of the lane looked at (the
+        same cells filled, the same result, at a fraction of the cost)."""
         lanes = np.flatnonzero(share > 0.0)
         if not len(lanes):
             return
-        flat = self.model.h.reshape(-1)
         col0 = int(np.searchsorted(self._column_reach, behind, side="right"))  # the columns behind: left out
-        if col0 >= self.lane_cells.shape[1]:
+        width = self.lane_cells.shape[1]
+        if col0 >= width:
             raise DoughError("the dough was rolled off the grid: a larger extent is needed")
-        cells, u = self.lane_cells[lanes, col0:], self.lane_u[lanes, col0:]
+        hint = self._edge_hint[lanes]
+        if hint.min() >= 0:
+            end = min(width, max(int(hint.max()), col0) + EXTRUDE_WINDOW)
+            if end < width and self._fill(lanes, share, behind, thickness, col0, end, window=True):
+                return
+        self._fill(lanes, share, behind, thickness, col0, width, window=False)
+
+    def _fill(self, lanes: np.ndarray, share: np.ndarray, behind: float, thickness: np.ndarray,
+              col0: int, end: int, *, window: bool) -> bool:
+        """:meth:`_extrude` over the columns ``col0:end``; False (nothing changed) when, in a
+        ``window``, a lane's edge or its fill does not lie within them."""
+        p = self.model.params
+        area = p.cell ** 2
+        flat = self.model.h.reshape(-1)
+        cells, u = self.lane_cells[lanes, col0:end], self.lane_u[lanes, col0:end]
         padding = cells == self._sentinel
         h = np.where(padding, 0.0, flat[np.where(padding, 0, cells)])
         level = np.maximum(thickness[lanes], p.edge_height)[:, None]
@@ -397,6 +420,8 @@ class Stroke:
         edge = np.argmax(empty, axis=1)
         room = empty[rows, edge] & ~padding[rows, edge]
         if not room.all():
+            if window:
+                return False
             # a lane with no room ahead on the grid (a short one at the grid's corner): the
             # nearest lane that has room takes its share
             if not room.any():
@@ -407,7 +432,7 @@ class Stroke:
                 share[target] += share[lanes[j]]
                 share[lanes[j]] = 0.0
             self._extrude(share, behind, thickness)
-            return
+            return True
         before_edge = np.maximum(edge - 1, 0)
         partial = (edge > 0) & ahead[rows, before_edge] & (h[rows, before_edge] < level[:, 0])
         start = np.where(partial, before_edge, edge)
@@ -417,11 +442,13 @@ class Stroke:
         fill = np.clip(columns[:, None] - before, 0.0, need)
         placed = fill.sum(axis=1)
         if np.any(placed < columns * (1.0 - 1e-9)):
+            if window:
+                return False
             raise DoughError("the dough was rolled off the grid: a larger extent is needed")
         # round-off: the last cell that got some takes the difference, so the volume is exact
         last = cells.shape[1] - 1 - np.argmax((fill > 0)[:, ::-1], axis=1)
         fill[rows, last] += columns - placed
         mask = fill > 0
         np.add.at(flat, cells[mask], fill[mask])
-
-
+        self._edge_hint[lanes] = col0 + edge
+        return True

@@ -132,3 +132,21 @@ def test_the_true_outline_is_the_height_fields_ellipse():
     assert o.max_thickness == pytest.approx(0.02, abs=1e-6)
     with pytest.raises(DoughError, match="no part"):
         DoughModel(np.zeros_like(dough.h)).outline()
+
+
+def test_the_extrusion_looks_at_a_window_first_and_fills_what_the_whole_lane_would(monkeypatch):
+    """Stroke._extrude looks a few columns past the lanes' last edges before the whole lane:
+    the same dough comes out of five rolls either way, volume and all."""
+    import sim.dough as dough_module
+
+    def five_rolls() -> np.ndarray:
+        d = DoughModel.ellipse(0.20, 0.10, 0.02, yaw=0.7)
+        for k, z in enumerate((0.012, 0.011, 0.010, 0.009, 0.008)):
+            d.roll((0.0, 0.0), 0.7 + (math.pi / 2 if k % 2 == 0 else 0.0), z)
+        return d.h.copy()
+
+    windowed = five_rolls()
+    monkeypatch.setattr(dough_module, "EXTRUDE_WINDOW", 10 ** 6)  # always the whole lane
+    whole = five_rolls()
+    np.testing.assert_allclose(windowed, whole, rtol=0, atol=1e-15)
+    assert windowed.sum() == pytest.approx(whole.sum(), rel=1e-13)
