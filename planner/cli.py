@@ -129,15 +129,9 @@ def cmd_run(args) -> int:
         "steps_with_lower_level_dropped": result.truncated_steps,
         "help_request": help_request,
     }
-    from planner.dough_report import force_tracking, rolls_record
+    from planner.reports import run_reports
 
-    tracking = force_tracking(plan.program, result.trace_header, result.trace)
-    if tracking:
-        summary["force_tracking"] = tracking
-    presses = [abs(c.force) for c in plan.program.constraints.values() if c.behaviour == "physical_interaction"]
-    rolls = rolls_record(result.sensing, presses[0] if presses else None)
-    if rolls is not None:
-        summary["rolls"] = rolls
+    summary.update(run_reports(plan.kinds, plan.program, result))  # e.g. a dough's rolls
     if result.sensing:
         summary["sensing"] = result.sensing
     outputs.write_summary(out / "summary.json", summary)

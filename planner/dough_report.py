@@ -25,9 +25,23 @@ from typing import Optional
 
 import numpy as np
 
-__all__ = ["rolls_record", "force_tracking", "AT_LIMIT"]
+__all__ = ["run_report", "rolls_record", "force_tracking", "AT_LIMIT"]
 
 AT_LIMIT = 1e-3  #: [m or rad] a position limit this near its bound holds the motion
+
+
+def run_report(program, result) -> dict:
+    """What summary.json adds for a run that rolled a dough (``planner.reports``):
+    ``force_tracking`` and ``rolls``, each when there is one."""
+    out: dict = {}
+    tracking = force_tracking(program, result.trace_header, result.trace)
+    if tracking:
+        out["force_tracking"] = tracking
+    presses = [abs(c.force) for c in program.constraints.values() if c.behaviour == "physical_interaction"]
+    rolls = rolls_record(result.sensing, presses[0] if presses else None)
+    if rolls is not None:
+        out["rolls"] = rolls
+    return out
 
 
 def _records(sensing: dict) -> tuple[Optional[dict], Optional[dict]]:

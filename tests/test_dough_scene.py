@@ -257,3 +257,22 @@ def test_panda_rolls_a_dough_round(tmp_path, obj):
     assert s["success"] and s["world"]["met"]
     assert 1 <= len(s["rolls"]) <= 5
     assert all(abs(x["measured"]["circularity"] - x["true"]["circularity"]) < 0.03 for x in s["rolls"])
+
+
+def test_a_runs_summary_gets_its_object_kinds_report_and_no_other():
+    """robohow run adds the dough's rolls and force tracking through planner.reports (by the
+    scene kind's knowledge-base class), and nothing for a kind that has no report."""
+    from types import SimpleNamespace
+
+    from planner.reports import run_reports
+    from sim.dough_scene import DoughKind
+    from sim.scene import ArticulatedKind
+
+    program = SimpleNamespace(constraints={}, tasks={}, states={})
+    result = SimpleNamespace(trace_header=["t", "state"], trace=[], sensing={
+        "simulation": {"dough": {"rolls": [{"t_start": 1.0, "t_end": 2.0, "stroke_directions_deg": [0.0],
+                                             "displaced_cm3": 3.0, "mean_force_n": 9.0, "peak_force_n": 12.0}]}},
+        "dough_vision": {"measured": 1, "log": [{"t": 3.0, "measured": True, "circularity": 0.6}]}})
+    report = run_reports([DoughKind(), ArticulatedKind()], program, result)
+    assert list(report) == ["rolls"] and report["rolls"][0]["measured"]["circularity"] == 0.6
+    assert run_reports([ArticulatedKind()], program, result) == {}
