@@ -23,12 +23,19 @@ from typing import Callable
 ROOT = Path(__file__).resolve().parents[1]
 
 
+MAX_SEEDS = 10_000  #: seeds one sweep may ask for (a range is checked before it is listed)
+
+
 def seeds_of(text: str) -> list[int]:
-    """``0-9`` or ``1,3,5`` or ``4``."""
+    """``0-9`` or ``1,3,5`` or ``4``; ValueError for anything else, a range that runs
+    backwards, or more than :data:`MAX_SEEDS` seeds in all."""
     out: list[int] = []
     for part in text.split(","):
         lo, sep, hi = part.partition("-")
-        out.extend(range(int(lo), int(hi) + 1) if sep else [int(lo)])
+        first, last = int(lo), int(hi) if sep else int(lo)
+        if first < 0 or last < first or len(out) + last - first + 1 > MAX_SEEDS:
+            raise ValueError(part)
+        out.extend(range(first, last + 1))
     return out
 
 
@@ -64,7 +71,11 @@ def sweep_main(argv, *, name: str, task: str, doc: str, default_robots: list[str
     try:
         seeds = seeds_of(args.seeds)
     except ValueError:
-        print(f"{name}: --seeds {args.seeds!r}: expected e.g. 0-9 or 1,3,5", file=sys.stderr)
+        print(f"{name}: --seeds {args.seeds!r}: expected e.g. 0-9 or 1,3,5 (ranges upwards, at most "
+              f"{MAX_SEEDS} seeds)", file=sys.stderr)
+        return 2
+    if not args.timeout > 0:
+        print(f"{name}: --timeout {args.timeout:g}: must be positive (wall seconds per trial)", file=sys.stderr)
         return 2
     report = {"benchmark": name, "load_average_1min_at_start": round(os.getloadavg()[0], 2),
               "cpus": os.cpu_count()}

@@ -644,3 +644,21 @@ def test_interruptible_commands_end_in_one_line_with_the_signal_exit_code(capsys
     assert capsys.readouterr().err.splitlines() == ["robohow: interrupted (SIGINT)", "robohow: terminated (SIGTERM)"]
     assert signal.getsignal(signal.SIGTERM) is before, "the previous SIGTERM handler is restored"
     assert issubclass(Terminated, BaseException) and not issubclass(Terminated, Exception)
+
+
+def test_a_sweep_takes_seed_ranges_upwards_and_bounded():
+    """benchmarks/scenario_sweep.py: a range is checked before it is listed, so a huge one
+    exits 2 instead of filling the memory; so do a backward range and a bad timeout."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("scenario_sweep", REPO / "benchmarks" / "scenario_sweep.py")
+    sweep = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(sweep)
+    assert sweep.seeds_of("0-3,7") == [0, 1, 2, 3, 7]
+    for bad in ("0-1000000000", "5-1", "-3", "x", "1,"):
+        with pytest.raises(ValueError):
+            sweep.seeds_of(bad)
+    common = dict(name="s", task="t", doc="d", default_robots=["panda"], trial_record=dict, aggregate=dict,
+                  line=lambda robot, e: "")
+    assert sweep.sweep_main(["--seeds", "0-1000000000", "--collect", "."], **common) == 2
+    assert sweep.sweep_main(["--timeout", "0", "--collect", "."], **common) == 2
