@@ -13,7 +13,8 @@ PYTEST_WORKERS ?= 2
 # System packages (Debian/Ubuntu), installed only when missing: python3-venv, a Java
 # runtime for the OWL reasoner (HermiT), SWI-Prolog for the rules (knowledge/, pyswip), and
 # a JDK and Maven for the OWL API profile check (ontology/owlapi: Maven fetches its jars,
-# java runs its source file, which needs the JDK's compiler).
+# java runs its source file, which needs the JDK's compiler), and chromium for the campaign
+# report's browser check (tests/test_campaign.py, through playwright).
 system-deps:
 	@missing=""; \
 	$(PYTHON) -c "import venv, ensurepip" >/dev/null 2>&1 || missing="$$missing python3-venv python3-pip"; \
@@ -21,6 +22,7 @@ system-deps:
 	command -v javac >/dev/null 2>&1 || missing="$$missing default-jdk-headless"; \
 	command -v mvn >/dev/null 2>&1 || missing="$$missing maven"; \
 	command -v swipl >/dev/null 2>&1 || missing="$$missing swi-prolog-nox"; \
+	command -v chromium >/dev/null 2>&1 || missing="$$missing chromium"; \
 	if [ -n "$$missing" ]; then \
 	  echo "installing$$missing (apt-get)"; \
 	  $(SUDO) apt-get update -q && $(SUDO) apt-get install -y --no-install-recommends $$missing; \
@@ -29,7 +31,7 @@ system-deps:
 $(STAMP): pyproject.toml | system-deps
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
-	$(BIN)/pip install -q -e ".[test,bench]"
+	$(BIN)/pip install -q -e ".[test,bench,cluster]"
 	@touch $(STAMP)
 
 # The OWL API jars go to a cache outside the repo (~/.cache/robohow/owlapi); a no-op once there.

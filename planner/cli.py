@@ -40,8 +40,9 @@ def cmd_schema(args) -> int:
 def cmd_run(args) -> int:
     from planner import outputs
     from planner.kb_cli import open_reasoner
-    from planner.plan import dry_run_of, no_dry_run, resolve_run
-    from planner.runner import RunConfig, RunError, simulate
+    from planner.plan import resolve_run
+    from planner.runner import RunError
+    from planner.trial import TrialOptions, check_geometry, simulate_trial, write_outputs
 
     reasoner = open_reasoner(args)
     plan = resolve_run(args, reasoner)
@@ -55,31 +56,26 @@ def cmd_run(args) -> int:
     if problem:
         _err(problem)
         return EXIT_BAD_INPUT
-    dry = None
-    skipped = no_dry_run(plan, args.placement)
-    if skipped:
-        _err(skipped)
-    elif not args.no_feasibility_check:  # the geometry before the physics (planner.dry_run)
-        try:
-            dry = dry_run_of(plan, seed=args.seed, placement=args.placement, solver=args.solver)
-        except RunError as exc:
-            _err(str(exc))
-            return EXIT_BAD_INPUT
-        if not dry.ok:
-            what = f"{plan.task} on {plan.object}" if plan.program_source == "knowledge base" \
-                else f"the program {plan.program.name!r}"
-            lines = dry.request_for_help(what)
-            _err(lines[0])
-            print("\n".join(lines[1:]), file=sys.stderr)
-            return EXIT_FAILED
-        if not args.quiet:
-            _err(dry.summary())
-    cfg = RunConfig(robot=args.robot, object=plan.object, seed=args.seed, placement=args.placement, gui=args.gui,
-                    video=args.video, solver=args.solver, max_sim_time=args.max_time, hide_object=args.hide_object)
+    options = TrialOptions(solver=args.solver, max_sim_time=args.max_time, video=args.video, gui=args.gui,
+                           hide_object=args.hide_object, check_geometry=not args.no_feasibility_check)
+    try:
+        trial = check_geometry(plan, robot=args.robot, seed=args.seed, placement=args.placement, options=options)
+    except RunError as exc:
+        _err(str(exc))
+        return EXIT_BAD_INPUT
+    if trial.dry_skipped:
+        _err(trial.dry_skipped)
+    if trial.refused:  # the geometry before the physics (planner.dry_run)
+        what = f"{plan.task} on {plan.object}" if plan.program_source == "knowledge base" \
+            else f"the program {plan.program.name!r}"
+        lines = trial.dry.request_for_help(what)
+        _err(lines[0])
+        print("\n".join(lines[1:]), file=sys.stderr)
+        return EXIT_FAILED
+    if trial.dry is not None and not args.quiet:
+        _err(trial.dry.summary())
     try:  # Ctrl-C or SIGTERM in the simulation ends the run where it is (interrupted)
-        result = simulate(plan.program, plan.platform, plan.models, cfg, kinds=plan.kinds,
-                          anchor_role=plan.anchor_role, part=plan.part, room=plan.room, sources=plan.sources,
-                          progress=None if not args.quiet else (lambda m: None))
+        simulate_trial(trial, options, progress=None if not args.quiet else (lambda m: None))
     except RunError as exc:
         _err(str(exc))
         return EXIT_BAD_INPUT
@@ -88,61 +84,10 @@ def cmd_run(args) -> int:
     except OSError as exc:
         _err(f"cannot create output directory {out}: {exc.strerror or exc}")
         return EXIT_BAD_INPUT
-    world = None
-    if plan.goal is not None:
-        world = plan.goal.to_json(result.scene_values)
-    success = result.success and (world is None or bool(world["met"])) and not result.interrupted
-    help_request = None
-    if not result.success and not result.interrupted and result.transitions:
-        failed = plan.program.states.get(result.transitions[-1]["from"])
-        if failed is not None and failed.help:
-            help_request = failed.help + "".join(f"; {name}: {_sensed(s)}" for name, s in result.sensing.items()
-                                                 if _sensed(s))
-    summary = {
-        "success": success,
-        "robot_success": result.success,
-        "world": world,
-        "notes": plan.notes,
-        "interrupted": result.interrupted,
-        "task": plan.task,
-        "object": plan.object,
-        "robot": args.robot,
-        "seed": args.seed,
-        "placement": args.placement,
-        "program": plan.program_source,
-        "program_name": plan.program.name,
-        "feasibility": plan.feasibility,
-        "dry_run": dry.to_json() if dry is not None else None,
-        "final_state": result.final_state,
-        "sim_time_s": result.sim_time_s,
-        "sim_time_budget_s": result.budget_s,
-        "wall_time_s": result.wall_time_s,
-        "transitions": result.transitions,
-        "scene": result.scene,
-        "q_final": result.q_final,
-        "scene_values": result.scene_values,
-        "solver": args.solver,
-        "controller_step_us": result.step_time_us,
-        "faults": result.faults[:20],
-        "fault_count": len(result.faults),
-        "control_steps": result.control_steps,
-        "steps_with_lower_level_dropped": result.truncated_steps,
-        "help_request": help_request,
-    }
-    from planner.reports import run_reports
-
-    summary.update(run_reports(plan.kinds, plan.program, result))  # e.g. a dough's rolls
-    if result.sensing:
-        summary["sensing"] = result.sensing
-    outputs.write_summary(out / "summary.json", summary)
-    (out / "program.json").write_text(json.dumps(plan.program_data, indent=2) + "\n")  # the program as run
-    outputs.write_trace(out / "trace.csv", result.trace_header, result.trace)
-    outputs.plot_expressions(out / "expressions.png", plan.program, result.trace_header, result.trace,
-                             result.transitions, f"{plan.program.name} on {args.robot}, {plan.object} seed {args.seed}")
-    if args.video:
-        outputs.write_gif(out / "run.gif", result.frames)
+    files = write_outputs(out, trial)
+    result, summary, world = trial.result, trial.summary, trial.summary["world"]
     path = " -> ".join([plan.program.initial] + [tr["to"] for tr in result.transitions])
-    verdict = "SUCCESS" if success else ("INTERRUPTED" if result.interrupted else "FAILURE")
+    verdict = "SUCCESS" if trial.success else ("INTERRUPTED" if result.interrupted else "FAILURE")
     print(f"{verdict}: {path} in {result.sim_time_s:.2f} s simulated ({result.wall_time_s:.1f} s wall)")
     if world is not None:
         for c in world.get("conditions", [world]):
@@ -150,31 +95,15 @@ def cmd_run(args) -> int:
                   if c["value"] is not None else f"  world: {c['goal']}: not measured")
         if result.success and not world["met"]:
             print("  the robot's monitors said it succeeded, but the world says the goal is not reached")
-    if help_request:
-        print(f"  REQUEST FOR HELP: {help_request}")
+    if summary["help_request"]:
+        print(f"  REQUEST FOR HELP: {summary['help_request']}")
     for k, v in sorted(result.scene_values.items()):
         if not k.startswith("robot/"):
             print(f"  {k} = {v:.4f}")
-    files = ["summary.json", "program.json", "trace.csv", "expressions.png"] + (["run.gif"] if args.video else [])
     print(f"outputs in {out}/ ({', '.join(files)})")
     if result.interrupted:
         return EXIT_INTERRUPTED
-    return EXIT_OK if success else EXIT_FAILED
-
-
-def _sensed(summary: dict) -> str:
-    """What a perception source saw, in a line (for a request for help); '' for a record
-    that is no camera's (the simulation's objects)."""
-    if "images" not in summary:
-        return ""
-    if "measured" in summary:  # an outline measured (the dough's camera)
-        last = summary.get("last_circularity")
-        return (f"{summary['images']} images, {summary['measured']} measured the outline"
-                + (f" (circularity {last:.3f} at the last)" if last is not None else ""))
-    parts = [f"{summary.get('images', 0)} images", f"{summary.get('detections', 0)} detections"]
-    if summary.get("false_detections"):
-        parts.append(f"{summary['false_detections']} rejected as implausible")
-    return ", ".join(parts)
+    return EXIT_OK if trial.success else EXIT_FAILED
 
 
 def _seconds(text: str) -> float:
@@ -322,6 +251,10 @@ def build_parser() -> argparse.ArgumentParser:
     krm.add_argument("name", help="object or robot name (robohow kb objects, robohow kb robots)")
     krm.set_defaults(func=kb_cli.cmd_kb_remove)
 
+    from planner import bench_cli
+
+    bench_cli.add_parser(sub, [kb_opt])
+
     v = sub.add_parser("validate", help="validate a task program")
     v.add_argument("file")
     v.set_defaults(func=cmd_validate)
@@ -333,6 +266,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)  # the command as typed (a campaign records it)
     try:
         return args.func(args)
     except CommandError as exc:

@@ -25,7 +25,7 @@ from typing import Optional
 
 import numpy as np
 
-__all__ = ["run_report", "rolls_record", "force_tracking", "AT_LIMIT"]
+__all__ = ["run_report", "trial_metrics", "rolls_record", "force_tracking", "AT_LIMIT"]
 
 AT_LIMIT = 1e-3  #: [m or rad] a position limit this near its bound holds the motion
 
@@ -41,6 +41,22 @@ def run_report(program, result) -> dict:
     rolls = rolls_record(result.sensing, presses[0] if presses else None)
     if rolls is not None:
         out["rolls"] = rolls
+    return out
+
+
+def trial_metrics(summary: dict) -> dict:
+    """What a campaign aggregates of a dough run: ``rolls`` (rounds rolled),
+    ``circularity`` (the model's, at the end) and ``circularity_camera`` (the last look's)."""
+    out: dict = {}
+    rolls = summary.get("rolls")
+    if rolls is not None:
+        out["rolls"] = len(rolls)
+        measured = [r["measured"]["circularity"] for r in rolls if r.get("measured")]
+        if measured:
+            out["circularity_camera"] = measured[-1]
+    for name, value in (summary.get("scene_values") or {}).items():
+        if name.endswith("/circularity"):  # the dough's, as the simulation publishes it
+            out["circularity"] = round(value, 4)
     return out
 
 

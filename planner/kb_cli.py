@@ -312,6 +312,18 @@ def cmd_actions(args) -> int:
     return EXIT_OK
 
 
+def recorded_experience(args, f):
+    """What the episodes layer (``ontology.episodes``) recorded of this task, object,
+    robot and placement."""
+    from ontology.episodes import EpisodeError, experience, load_episodes
+
+    try:
+        graph = load_episodes(layer_dir(args))
+    except EpisodeError as exc:
+        raise CommandError(str(exc)) from None
+    return experience(graph, task=f.task, obj=f.object, robot=f.robot, placement=args.placement)
+
+
 def print_feasibility(f, *, file=None) -> None:
     file = file or sys.stdout
     verdict = "feasible" if f.feasible else "NOT feasible"
@@ -361,12 +373,17 @@ def cmd_feasible(args) -> int:
         from planner.plan import geometric_answer
 
         dry = geometric_answer(reasoner, args, f)
+    seen = recorded_experience(args, f)
     if args.json:
-        _dump(dict(f.to_json(), **({"dry_run": dry.to_json()} if dry is not None else {})))
+        _dump(dict(f.to_json(), **({"dry_run": dry.to_json()} if dry is not None else {}),
+                   experience=seen.to_json()))
     else:
         print_feasibility(f)
         for line in dry.lines() if dry is not None else ():
             print(f"  {line}")
+        if seen.trials:
+            print(f"  experience: {seen.sentence(f.feasible)}"
+                  f" ({seen.campaigns} campaign{'s' if seen.campaigns != 1 else ''}, robohow bench)")
     return EXIT_OK if f.feasible and (dry is None or dry.ok) else EXIT_FAILED
 
 

@@ -20,6 +20,18 @@ class QueryTimeout(BaseException):
     catches Exception)."""
 
 
+def _add_episodes(kb, args) -> None:
+    """The episodes layer's triples into the queried graph (``ontology.episodes``: never
+    reasoned over, so they change no inference; a query sees them beside the ontology)."""
+    from ontology.episodes import EpisodeError, load_episodes
+    from planner.kb_cli import layer_dir
+
+    try:
+        load_episodes(layer_dir(args), into=kb.graph)
+    except EpisodeError as exc:
+        raise CommandError(str(exc)) from None
+
+
 @interruptible
 def cmd_kb_query(args) -> int:
     """Print the rows as they come, at most ``--limit`` (default 1000; the cut is said on
@@ -33,6 +45,7 @@ def cmd_kb_query(args) -> int:
     from ontology.kb import RH, KnowledgeBaseError
 
     kb = load_kb(args)
+    _add_episodes(kb, args)
 
     def value(v):
         """rh: IRIs by name, literals as JSON values, unbound as null."""

@@ -5,8 +5,9 @@ expression of the program, every monitored value, every constraint's set-point, 
 along force-regulated constraints, the values the sources publish, the QP residuals and
 what the sources record against the simulation's truth (``truth.*``: a pose estimate's
 error).
-:class:`VideoRecorder` keeps frames for ``run.gif``.  Neither is part of the loop: a run
-without video has no video recorder.
+:class:`SlackRecorder` keeps each constraint's largest QP slack (how far the solution was
+from meeting it) and where that was.  :class:`VideoRecorder` keeps frames for ``run.gif``.
+None is part of the loop: a run without video has no video recorder.
 """
 from __future__ import annotations
 
@@ -16,7 +17,7 @@ import numpy as np
 
 from controller.language import FORCE_BEHAVIOURS, JointExpression, Program
 
-__all__ = ["TraceRecorder", "VideoRecorder"]
+__all__ = ["TraceRecorder", "SlackRecorder", "VideoRecorder"]
 
 
 class TraceRecorder:
@@ -60,6 +61,66 @@ class TraceRecorder:
             self.header += [f"truth.{k}" for k in self.diagnostics]
         row.extend(step.diagnostics.get(k, math.nan) for k in self.diagnostics)
         self.rows.append(row)
+
+
+class SlackRecorder:
+    """Each constraint's largest |slack| over the run, with the state and time it was in.
+
+    The QP's slack on a row is what its solution leaves of the row's demand (the rate the
+    constraint asks for, in its units per second): 0 where it is met.  Per task the largest
+    values are kept as arrays (a row's place in its level is fixed while its task runs) and
+    named when the task ends, so that a step costs a few array operations.
+    """
+
+    def __init__(self):
+        self.largest: dict[str, dict] = {}  # constraint -> {"slack", "level", "state", "t"}
+        self._task = None
+        self._levels: dict[str, tuple] = {}  # level -> (largest |slack| per row, state, t per row, names)
+
+    def start(self, controller, program, external) -> None:
+        self.controller = controller
+
+    def record(self, step) -> None:
+        result = step.result
+        if result is None or step.finished:
+            return
+        task = step.machine.task
+        if task != self._task:
+            self._fold()
+            self._task = task
+        for level, slack in zip(result.slack_levels, result.slacks):
+            size = np.abs(slack)
+            kept = self._levels.get(level)
+            if kept is None or kept[0].shape != size.shape:
+                self._fold_level(level)
+                names = self.controller.level_rows(level)[0]  # named now: the task is the one solved
+                if len(names) != size.size:
+                    names = [f"{level}[{i}]" for i in range(size.size)]
+                self._levels[level] = (size.copy(), [step.state] * size.size, np.full(size.size, step.t), names)
+                continue
+            bigger = size > kept[0]
+            if bigger.any():
+                kept[0][bigger] = size[bigger]
+                kept[2][bigger] = step.t
+                for i in np.flatnonzero(bigger):
+                    kept[1][i] = step.state
+
+    def finish(self) -> dict[str, dict]:
+        self._fold()
+        return dict(sorted(self.largest.items(), key=lambda kv: -kv[1]["slack"]))
+
+    def _fold(self) -> None:
+        for level in list(self._levels):
+            self._fold_level(level)
+
+    def _fold_level(self, level: str) -> None:
+        kept = self._levels.pop(level, None)
+        if kept is None:
+            return
+        for name, value, state, t in zip(kept[3], kept[0], kept[1], kept[2]):
+            if value > self.largest.get(name, {}).get("slack", -1.0):
+                self.largest[name] = {"slack": round(float(value), 6), "level": level, "state": state,
+                                      "t": round(float(t), 4)}
 
 
 class VideoRecorder:

@@ -81,6 +81,7 @@ class RunResult:
     budget_s: float = 0.0
     scene: dict = field(default_factory=dict)  # what the scene drew (anchor, yaw, placement)
     sensing: dict = field(default_factory=dict)  # the perception sources' records, by source
+    largest_slacks: dict = field(default_factory=dict)  # constraint -> its largest QP slack (SlackRecorder)
 
 
 @dataclass
@@ -315,7 +316,7 @@ def simulate(program: Program, platform, models: Sequence, cfg: RunConfig, *, ki
     ``cfg.video``).  ``sources`` are factories ``f(scene, truth) -> Source`` added after the
     simulation's truth (later ones override earlier ones); ``room`` the room of an
     ``in_room`` placement (``sim.scene.RoomSetting``)."""
-    from planner.recording import TraceRecorder, VideoRecorder
+    from planner.recording import SlackRecorder, TraceRecorder, VideoRecorder
     from sim.articulated import UnbuildableObjectError
     from sim.scene import PlacementError, build_scene
     from sim.world import LoadError, NoDisplayError, World
@@ -342,14 +343,15 @@ def simulate(program: Program, platform, models: Sequence, cfg: RunConfig, *, ki
             return body.link_pose(body.model.root)
 
         sensing = Sensing(all_sources, scene.link_state, root_pose)
-        trace = TraceRecorder()
-        recorders = [trace] + ([VideoRecorder(scene)] if cfg.video else [])
+        trace, slacks = TraceRecorder(), SlackRecorder()
+        recorders = [trace, slacks] + ([VideoRecorder(scene)] if cfg.video else [])
         result = run_loop(program, platform, scene, sensing, recorders, cfg, say=say)
         result.trace_header, result.trace = trace.header, trace.rows
+        result.largest_slacks = slacks.finish()
         summaries = {s.name: s.summary() for s in all_sources if hasattr(s, "summary")}
         result.sensing = {name: summary for name, summary in summaries.items() if summary}
         if cfg.video:
-            result.frames = recorders[1].finish()
+            result.frames = recorders[-1].finish()
         return result
     finally:
         world.close()
