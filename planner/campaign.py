@@ -144,8 +144,10 @@ class CampaignSpec:
 # ------------------------------------------------------------------------------ cells
 def plan_cells(reasoner, spec: CampaignSpec) -> list[CellPlan]:
     """Every cell of ``spec`` with the knowledge base's verdict (CampaignError for an
-    unknown name, a task without an object of its own when no ``objects`` are given, or
-    more than :data:`MAX_TRIALS` trials)."""
+    unknown name, a task no object is given for and none fits, or more than
+    :data:`MAX_TRIALS` trials).  Without ``spec.objects`` a task is paired with its own
+    object, else with every object that has what it needs (:func:`_objects_of`); with
+    them, with each of them (a pair the object does not fit is a cell "not applicable")."""
     from ontology.kb import UnknownNameError
     from planner.kb_cli import default_placement, simulated_robots
     from planner.plan import OBJECT_SIDE
@@ -159,9 +161,9 @@ def plan_cells(reasoner, spec: CampaignSpec) -> list[CellPlan]:
             reasoner.check_names(robot=robot)
         for obj in spec.objects:
             reasoner.check_names(obj=obj)
-        objects = {t: list(spec.objects) or [reasoner.default_object(t)] for t in spec.tasks}
     except UnknownNameError as exc:
-        raise CampaignError(str(exc).replace("--object", "--objects")) from None
+        raise CampaignError(str(exc)) from None
+    objects = {t: list(spec.objects) or _objects_of(reasoner, t) for t in spec.tasks}
     bad = [p for p in spec.placements if p not in ("near", "far", "in_room")]
     if bad:
         raise CampaignError(f"unknown placement {bad[0]!r} (known: near, far, in_room)")
@@ -186,6 +188,30 @@ def plan_cells(reasoner, spec: CampaignSpec) -> list[CellPlan]:
         else:
             out.append(CellPlan(cell, True, "feasible"))
     return out
+
+
+def _objects_of(reasoner, task: str) -> list[str]:
+    """The task's own object; for a task without one, every object of the knowledge base
+    that has what the task needs of an object (its features, its joint's kind and travel:
+    the object side of feasibility, whichever the robot)."""
+    from ontology.kb import UnknownNameError
+    from planner.plan import OBJECT_SIDE
+
+    try:
+        return [reasoner.default_object(task)]
+    except UnknownNameError:
+        pass
+    robot = reasoner.kb.robots()[0]
+    fits = []
+    for obj in reasoner.kb.objects():
+        f = reasoner.feasibility(task, robot=robot, obj=obj)
+        if not any(c[-1]["step"] in OBJECT_SIDE for a in f.actions for c in a.missing):
+            fits.append(obj)
+    if not fits:
+        raise CampaignError(f"{task} has no object of its own and none of the knowledge base's objects has what "
+                            f"it needs (add one, e.g. robohow kb add examples/wall_cupboard.yaml, or name "
+                            f"objects with --objects)")
+    return fits
 
 
 # ----------------------------------------------------------------------------- a trial

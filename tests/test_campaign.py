@@ -169,7 +169,8 @@ def test_a_campaign_refuses_bad_input_and_leaves_its_directory_alone(campaign, t
     cases = [
         (["--tasks", "open_drawer", "--robots", "r2d2", "--out", str(tmp_path / "a")], "unknown robot 'r2d2'"),
         (["--tasks", "fly", "--out", str(tmp_path / "a")], "unknown task 'fly'"),
-        (["--tasks", "open_door", "--robots", "panda", "--out", str(tmp_path / "a")], "--objects"),
+        (["--tasks", "open_door", "--robots", "panda", "--out", str(tmp_path / "a")],
+         "none of the knowledge base's objects has what it needs"),
         (["--tasks", "open_drawer", "--seeds", "5-1", "--out", str(tmp_path / "a")], "not a range upwards"),
         (["--tasks", "open_drawer", "--out", str(out)], "holds a campaign: add --resume"),
         (["--out", str(tmp_path / "none"), "--resume"], "holds no campaign"),
