@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Callable, Mapping
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
 from controller import behaviours as bh
 from controller import language as lang
-from controller.frames import ZERO_TWIST, FrameState
+from controller.frames import ZERO_TWIST, FrameState, cross3
 from controller.batch import BatchEvaluator, specs_from_program
 from controller.geometry import (EXPRESSIONS, ExpressionValue, WorldLine, WorldPlane, frame_vectors_in_world,
                                  local_skews)
@@ -192,6 +192,8 @@ class TaskController:
         self._expr_batch: BatchEvaluator | None = None  # the active task's expressions
         self._batch_out: tuple | None = None
         self._expr_batches: dict[str, BatchEvaluator] = {}
+        self._all_batch: BatchEvaluator | None = None  # every geometric expression (expression_values)
+        self._all_out: np.ndarray | None = None
         self._level_buffers: dict = {}
         self._fast_rows = None  # the vectorised positioning rows of the active task
         self._qp_levels = None  # (safety Level, [primary, auxiliary]) over _level_buffers
@@ -417,8 +419,8 @@ class TaskController:
         c = self._robot_point(key)
         if c is not None:
             d = c - s
-            gw = gw + np.cross(gv, d)
-            tau = tau - np.cross(d, F)
+            gw = gw + cross3(gv, d)
+            tau = tau - cross3(d, F)
         norm2 = float(gv @ gv + gw @ gw)
         lam = 0.0 if norm2 < 1e-12 else -float(gv @ F + gw @ tau) / norm2
         self._force_cache[key] = lam
@@ -455,6 +457,7 @@ class TaskController:
         self._prims.clear()
         self._batches.clear()
         self._batch_out = None
+        self._all_out = None
         self._values.clear()
         self._force_cache.clear()
         self._sensor_cache = None
@@ -607,6 +610,29 @@ class TaskController:
         self._slack_names = tuple(name for name in ("primary", "auxiliary") if levels[name].size)
         self._slow_rows = any(slots[4] for slots in self._level_buffers.values())
 
+    def expression_values(self, names: Sequence[str]) -> list[float]:
+        """The values of the expressions ``names`` at this step (no ``*`` joint expressions),
+        for a recorder: what the step computed already is read, the program's other
+        geometric expressions come from one batch of them all (``controller.batch``: one
+        evaluation a step, when read), joint expressions from the joint positions.  The
+        same numbers as :meth:`expression_value`, without a Jacobian each."""
+        all_batch = self._all_batch
+        if all_batch is None:
+            geometric = [n for n, e in self.program.expressions.items() if isinstance(e, lang.GeometricExpression)]
+            all_batch = self._all_batch = BatchEvaluator(*specs_from_program(self.program, geometric), self.n)
+        out = []
+        for name in names:
+            val = self._values.get(name)
+            if val is not None:
+                out.append(val.value)
+            elif name in all_batch.index:
+                if self._all_out is None:
+                    self._all_out = all_batch.evaluate({f: self._frame(f) for f in all_batch.frames})[0]
+                out.append(float(self._all_out[all_batch.index[name]]))
+            else:
+                out.append(self.expression_value(name).value)
+        return out
+
     def _batch_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(values, Jacobians, rates) of the active task's geometric expressions, all at once
         (controller.batch), computed once per step."""
@@ -656,6 +682,7 @@ class TaskController:
                 self._wrench_zero = np.asarray(reading, float).copy()
         self._expr_batch = self._task_batch(task_name)
         self._batch_out = None  # the previous task's batch arrays are in another order
+        self._all_out = None
         self._rows, self._monitors, self._blocks = [], [], []
         self._box_limit = None
         for level in ("safety", "primary", "auxiliary"):

@@ -21,6 +21,14 @@ from __future__ import annotations
 import numpy as np
 
 
+def cross3(a, b) -> np.ndarray:
+    """a x b of two 3-vectors (arrays or tuples), in floats: np.cross costs ~15 us on
+    3-vectors (it broadcasts and moves axes), this ~2 us."""
+    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
+    return np.array((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0))
+
+
 ZERO_TWIST = np.zeros(6)
 ZERO_TWIST.flags.writeable = False  # shared: "no known motion" (checked by identity on hot paths)
 

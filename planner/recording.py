@@ -46,7 +46,7 @@ class TraceRecorder:
     def record(self, step) -> None:
         c, program, external = self.controller, self.program, step.external
         row = [round(step.t, 6), step.state]
-        row.extend(c.expression_value(name).value for name in self.exprs)
+        row.extend(c.expression_values(self.exprs))
         row.extend(c.monitored_value(self.runtime[name], external) for name in self.monitors)
         row.extend(c.last_setpoints.get(name, math.nan) for name in self.constraints)
         task = program.tasks[step.machine.task] if not step.finished else None

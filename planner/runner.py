@@ -323,7 +323,10 @@ def simulate(program: Program, platform, models: Sequence, cfg: RunConfig, *, ki
 
     say = progress or (lambda msg: print(msg, file=sys.stderr, flush=True))
     try:
-        world = World(gui=cfg.gui, time_step=1.0 / platform.physics_rate)
+        # a run that nothing renders (no window, no video, no camera source) loads no visual
+        # shapes: the physics is the same, and a meshed robot loads several times faster
+        world = World(gui=cfg.gui, time_step=1.0 / platform.physics_rate,
+                      visual_shapes=cfg.gui or cfg.video or bool(sources))
     except NoDisplayError as exc:
         raise RunError(str(exc)) from None
     try:

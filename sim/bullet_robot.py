@@ -24,6 +24,7 @@ from __future__ import annotations
 from typing import Dict, Iterable, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
+from controller.frames import cross3
 from .world import quiet_stdout as _quiet  # noqa: F401  (imports pybullet silently first)
 import pybullet as p  # noqa: E402
 
@@ -393,7 +394,7 @@ class BulletRobot:
         # The quasi-static wrench of the environment (+ gravity) on the hand is its negative.
         f_l = -r[:3]
         t_com = -r[3:]
-        t_o = t_com + np.cross(self._ft_com, f_l)  # about the link (sensor) frame origin
+        t_o = t_com + cross3(self._ft_com, f_l)  # about the link (sensor) frame origin
         _, R = _link_pose(self.id, self._ft_index, cid)
         return np.concatenate([R @ f_l, R @ t_o])
 
@@ -436,7 +437,7 @@ class BulletRobot:
             # two friction components along their directions
             f = (c[9] * np.asarray(c[7]) + c[10] * np.asarray(c[11]) + c[12] * np.asarray(c[13]))
             F += f
-            T += np.cross(np.asarray(c[5]) - origin, f)
+            T += cross3(np.asarray(c[5]) - origin, f)
         return np.concatenate([F, T])
 
     def tare(self) -> np.ndarray:
@@ -517,11 +518,11 @@ def _link_state(body: int, li: int, cid: int):
         lin, ang = p.getBaseVelocity(body, physicsClientId=cid)
         com = np.asarray(p.getBasePositionAndOrientation(body, physicsClientId=cid)[0])
         w = np.asarray(ang, float)
-        return P, R, np.asarray(lin, float) + np.cross(w, P - com), w
+        return P, R, np.asarray(lin, float) + cross3(w, P - com), w
     s = p.getLinkState(body, li, computeLinkVelocity=1, computeForwardKinematics=1,
                        physicsClientId=cid)
     P, R = pose_matrix(s[4], s[5])
     com = np.asarray(s[0], float)
     w = np.asarray(s[7], float)
-    v = np.asarray(s[6], float) + np.cross(w, P - com)  # getLinkState gives the COM velocity
+    v = np.asarray(s[6], float) + cross3(w, P - com)  # getLinkState gives the COM velocity
     return P, R, v, w

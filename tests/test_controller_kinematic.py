@@ -640,3 +640,27 @@ def test_a_constraint_in_two_tasks_in_a_row_keeps_its_trajectory(urdf, drawer):
     assert abs(ctrl.last_setpoints["approach_x"] - measured) > 5e-3  # it is not the restart's
     finger = ctrl.expression_value("finger_distance").value
     assert ctrl.last_setpoints["close_gripper"] == pytest.approx(finger)  # new here: starts at the value
+
+
+def test_a_recorders_values_of_every_expression_are_the_steps_own(urdf, drawer):
+    """expression_values (one batch of the program's expressions, for the trace) gives the
+    numbers expression_value gives, for the active task's expressions and the others, at
+    every step of a task and after the next one starts."""
+    kin = make_kinematics(urdf)
+    ctrl = make_controller(kin, drawer, "daqp")
+    names = [n for n, e in drawer.expressions.items() if not (getattr(e, "joint", None) == "*")]
+    q = np.array(START, float)
+    set_q(kin, q)
+    ctrl.check()
+    ctrl.new_step(np.zeros(kin.n))
+    ctrl.start_task("approach", 0.0)
+    t, qdot = 0.0, np.zeros(kin.n)
+    for i in range(90):
+        if i == 60:
+            ctrl.start_task("grasp", t)
+        set_q(kin, q)
+        ctrl.new_step(qdot)
+        qdot = np.asarray(ctrl.step(t, DT).qdot, float)
+        recorded = ctrl.expression_values(names)  # first: before anything else reads them
+        assert recorded == pytest.approx([ctrl.expression_value(n).value for n in names], abs=1e-12, rel=0)
+        q, t = q + qdot * DT, t + DT
