@@ -16,8 +16,8 @@ models in the knowledge base:
 * the dough starts as the knowledge base's ellipse with its major axis at a seed-drawn yaw.
 
 :class:`DoughBody` is the dough in the physics.  Its model (``sim.dough``) is the truth; a
-PyBullet height field mirrors it for cameras (made anew at most every ``REFRESH_PERIOD``
-of simulated time, and only when it changed; its corner cells anchor the field's height
+PyBullet height field mirrors it for cameras (replaced in place at most every
+``REFRESH_PERIOD`` of simulated time, and only when it changed; its corner cells anchor the field's height
 range, ``ANCHOR_HEIGHT``, and it sinks ``SINK`` below the top so that only dough shows) and collides with nothing: Bullet's contact impulses on a height field are no
 dough physics.  Before every physics step the tool's roller (the widest cylinder of the
 tool's root link) presses the model: where its lowest line is under the dough's top a
@@ -290,8 +290,9 @@ class DoughBody:
     def _create(self) -> int:
         """The height field's body, showing the dough now."""
         n, cell = self._n, self.dough.params.cell
-        col = p.createCollisionShape(p.GEOM_HEIGHTFIELD, meshScale=[cell, cell, 1.0], heightfieldData=self._field(),
-                                     numHeightfieldRows=n, numHeightfieldColumns=n, physicsClientId=self._cid)
+        col = self._shape = p.createCollisionShape(
+            p.GEOM_HEIGHTFIELD, meshScale=[cell, cell, 1.0], heightfieldData=self._field(),
+            numHeightfieldRows=n, numHeightfieldColumns=n, physicsClientId=self._cid)
         body = p.createMultiBody(0.0, col, -1, [self.centre[0], self.centre[1],
                                                 self.centre[2] + ANCHOR_HEIGHT / 2.0 - SINK], physicsClientId=self._cid)
         p.changeVisualShape(body, -1, textureUniqueId=-1, rgbaColor=list(self._colour), physicsClientId=self._cid)
@@ -306,16 +307,19 @@ class DoughBody:
         self._remake()
 
     def _refresh(self) -> None:
-        """Show the dough as it is now when it changed and that was not done lately.
-        (Replacing the field in place, ``replaceHeightfieldIndex``, updated what cameras saw
-        in some runs and not in others: seed 0 of the panda run kept showing the dough as it
-        started.)"""
+        """Show the dough as it is now when it changed and that was not done lately."""
         if self._version != self._shown_version and self.world.time - self._shown_at >= REFRESH_PERIOD:
             self._remake()
 
     def _remake(self) -> None:
-        p.removeBody(self.id, physicsClientId=self._cid)
-        self.id = self._create()
+        """The field's data replaced in place (``replaceHeightfieldIndex``).  Removing the body
+        and making a new one, as this did before, leaks the old field inside PyBullet (its
+        collision shape stays "in use": about 24 MB a time, 2.5 GB over a TALOS run of 54 s);
+        in place, the camera measures the same outlines after each roll (panda seeds 0, 1)."""
+        n, cell = self._n, self.dough.params.cell
+        p.createCollisionShape(p.GEOM_HEIGHTFIELD, meshScale=[cell, cell, 1.0], heightfieldData=self._field(),
+                               numHeightfieldRows=n, numHeightfieldColumns=n, replaceHeightfieldIndex=self._shape,
+                               physicsClientId=self._cid)
         self._shown_version, self._shown_at = self._version, self.world.time
 
     # --- the roller -------------------------------------------------------------------------

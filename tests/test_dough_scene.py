@@ -276,3 +276,37 @@ def test_a_runs_summary_gets_its_object_kinds_report_and_no_other():
     report = run_reports([DoughKind(), ArticulatedKind()], program, result)
     assert list(report) == ["rolls"] and report["rolls"][0]["measured"]["circularity"] == 0.6
     assert run_reports([ArticulatedKind()], program, result) == {}
+
+
+def test_showing_the_dough_again_and_again_costs_no_memory(plan):
+    """The height field is replaced in place: a hundred new pictures of the dough (a long
+    run's worth) leave the process's memory where it was (a new field each time leaked
+    about 24 MB in PyBullet), and the camera sees the last one."""
+    import os
+
+    def rss_mb() -> float:
+        return int(open("/proc/self/statm").read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2 ** 20
+
+    world, scene = _scene(plan, seed=3)
+    try:
+        from planner.sensing import SceneTruth
+
+        body = scene.objects["dough"]
+        body.show()
+        before = rss_mb()
+        for _ in range(100):
+            body.show()
+        assert rss_mb() - before < 100
+        full = body.outline()
+        h = body.dough.h
+        h[: h.shape[0] // 2, :] = 0.0  # half of the dough gone: the picture must say so
+        body._version += 1  # the model changed outside the physics (as show's callers do)
+        body.show()
+        half = body.outline()
+        assert min(abs(half.major - full.major), abs(half.minor - full.minor)) > 0.01
+        source = plan.sources[0](scene, SceneTruth(scene))
+        source.update(0.0)
+        m = source.measurement
+        assert abs(m.major - half.major) <= 0.003 and abs(m.minor - half.minor) <= 0.003
+    finally:
+        world.close()
