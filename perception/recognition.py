@@ -157,6 +157,13 @@ _ZOOM_RANSAC_EXP = 0.5
 _MARGIN_PX = 8
 
 
+def _seed_opencv_rng() -> None:
+    """Reset OpenCV's random number generator (``cv::theRNG``, which FLANN draws its k-d
+    trees' splits from) to the state a fresh process starts with (``RNG(0)`` is the default
+    ``0xffffffff``): a fresh run builds the trees it always built."""
+    cv2.setRNGSeed(0)
+
+
 class RecognitionModelError(ValueError):
     """A recognition model cannot be built: a knowledge-base fact or the texture file is
     missing or inconsistent, or the arguments are not a planar model."""
@@ -602,7 +609,11 @@ class PlanarRecogniser:
         self._sift = _sift()
         self._features = model.features
         # k-d trees over the model's descriptors, built once (~0.1 s for ~8k descriptors);
-        # exact brute force costs ~85 ms per query against them, the trees ~10 ms
+        # exact brute force costs ~85 ms per query against them, the trees ~10 ms.  Their
+        # random splits come from OpenCV's RNG: reset first, so that every recogniser builds
+        # the same trees whatever ran before in the process (a campaign's worker runs trial
+        # after trial: without it a trial's matches, and outcome, depended on the ones before)
+        _seed_opencv_rng()
         self._index = cv2.flann_Index(self._features.descriptors, dict(algorithm=1, trees=_FLANN_TREES))
 
     # ------------------------------------------------------------------ entry point

@@ -290,3 +290,18 @@ def test_the_report_opens_in_a_headless_browser(campaign, tmp_path):
         browser.close()
     assert errors == []
     assert (tmp_path / "report.png").stat().st_size > 10_000
+
+
+def test_a_trial_comes_out_the_same_whatever_its_worker_ran_before():
+    """A worker runs trial after trial in one process: nothing of one may reach the next
+    (the printer's recogniser once drew its k-d trees from where the last trial had left
+    OpenCV's RNG, and a trial's outcome depended on the trials before it)."""
+    from planner.campaign import run_job
+
+    layer = os.environ.get("ROBOHOW_KB")
+    job = Job(Cell("open_drawer", "chest_of_drawers", "panda", "near"), 1, plot=False)
+    first = run_job(job, layer).record
+    run_job(Job(Cell("open_drawer", "chest_of_drawers", "pr2", "near"), 0, plot=False), layer)
+    again = run_job(job, layer).record
+    for key in ("outcome", "sim_time_s", "path", "state_times", "qp_residual_max", "largest_slacks"):
+        assert again[key] == first[key], key

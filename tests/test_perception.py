@@ -326,3 +326,18 @@ def test_bad_queries_raise(recogniser):
         recogniser.detect(np.zeros((480, 640, 3), np.float32))
     det = recogniser.detect(np.full((480, 640, 3), 90, np.uint8))
     assert not det.found and det.reason == "0 image features < 25"
+
+
+def test_a_recogniser_matches_the_same_whatever_ran_before_in_the_process(model):
+    """FLANN's randomised k-d trees draw their splits from OpenCV's RNG: a recogniser
+    resets it before building them, so that two built with other draws in between (a
+    campaign worker's trials one after the other) find the same neighbours."""
+    first = PlanarRecogniser(model, K640)
+    cv2.randu(np.zeros((100, 10), np.float32), 0.0, 1.0)  # what another trial, or anything else, drew
+    second = PlanarRecogniser(model, K640)
+    rng = np.random.default_rng(0)
+    query = model.features.descriptors[rng.choice(len(model.features.descriptors), 400, replace=False)]
+    query = (query + rng.normal(0.0, 25.0, query.shape)).astype(np.float32)  # near, not on, the model's
+    a, _ = first._match(query)
+    b, _ = second._match(query)
+    assert np.array_equal(a, b)
