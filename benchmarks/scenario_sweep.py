@@ -23,20 +23,14 @@ from typing import Callable
 ROOT = Path(__file__).resolve().parents[1]
 
 
-MAX_SEEDS = 10_000  #: seeds one sweep may ask for (a range is checked before it is listed)
+sys.path.insert(0, str(ROOT))
+from planner.campaign import MAX_SEEDS, parse_seeds  # noqa: E402  (the project's root)
 
 
 def seeds_of(text: str) -> list[int]:
-    """``0-9`` or ``1,3,5`` or ``4``; ValueError for anything else, a range that runs
-    backwards, or more than :data:`MAX_SEEDS` seeds in all."""
-    out: list[int] = []
-    for part in text.split(","):
-        lo, sep, hi = part.partition("-")
-        first, last = int(lo), int(hi) if sep else int(lo)
-        if first < 0 or last < first or len(out) + last - first + 1 > MAX_SEEDS:
-            raise ValueError(part)
-        out.extend(range(first, last + 1))
-    return out
+    """``0-9`` or ``1,3,5`` or ``4`` (``planner.campaign.parse_seeds``); ValueError for
+    anything else, a range that runs backwards, or more than :data:`MAX_SEEDS` seeds."""
+    return parse_seeds(text)
 
 
 def median(xs, digits: int):
