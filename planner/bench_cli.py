@@ -88,7 +88,7 @@ def write_outputs(store, cells, spec, *, command: str, layer: Optional[Path] = N
 @interruptible
 def cmd_bench(args) -> int:
     from planner.campaign import CampaignError, CampaignSpec, CampaignStore, parse_seeds, plan_cells
-    from planner.kb_cli import layer_dir, open_reasoner
+    from planner.kb_cli import open_reasoner
 
     out = Path(args.out) if args.out else Path("campaigns") / time.strftime("%Y%m%d-%H%M%S")
     store = CampaignStore(out)
@@ -119,13 +119,26 @@ def cmd_bench(args) -> int:
         cells = plan_cells(reasoner, spec)
     except CampaignError as exc:
         raise CommandError(str(exc)) from None
+    try:
+        with store.hold():  # one robohow bench at a time in a campaign directory
+            if store.check_new(resume=args.resume) != stored:  # another one got in before the lock
+                raise CampaignError(f"{out} changed while this campaign was being planned; run it again")
+            return _run(args, store, spec, cells, resumed=stored is not None)
+    except CampaignError as exc:
+        raise CommandError(str(exc)) from None
+
+
+def _run(args, store, spec, cells, *, resumed: bool) -> int:
+    from planner.kb_cli import layer_dir
+
+    out = store.root
     jobs = spec.jobs(cells)
     store.start(spec, cells)
     todo = [j for j in jobs if not store.done(j)]
     sim = sum(c.simulate for c in cells)
     _err(f"{len(cells)} cells: {sim} to simulate ({len(jobs)} trials), "
          f"{len(cells) - sim} not (the knowledge base's reasons go into the report)"
-         + (f"; resuming: {len(jobs) - len(todo)} trials done, {len(todo)} to run" if stored else ""))
+         + (f"; resuming: {len(jobs) - len(todo)} trials done, {len(todo)} to run" if resumed else ""))
     command = "robohow " + " ".join(shlex.quote(a) for a in (args.argv or ["bench"]))
     layer = layer_dir(args)
     kb_layer = str(layer)

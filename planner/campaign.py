@@ -26,9 +26,10 @@ import shutil
 import statistics
 import tempfile
 from collections import Counter
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Iterable, Optional, Sequence
+from typing import Iterable, Iterator, Optional, Sequence
 
 __all__ = ["Cell", "Job", "CellPlan", "TrialOutput", "CampaignSpec", "CampaignError", "CampaignStore", "plan_cells",
            "trial_record", "run_job", "failed_record", "aggregate", "wilson", "parse_seeds", "MAX_SEEDS", "MAX_TRIALS",
@@ -37,6 +38,7 @@ __all__ = ["Cell", "Job", "CellPlan", "TrialOutput", "CampaignSpec", "CampaignEr
 MAX_SEEDS = 10_000  #: seeds one campaign may ask for (a range is checked before it is listed)
 MAX_TRIALS = 100_000  #: trials one campaign may hold
 FORMAT = "robohow-campaign-1"
+LOCK_NAME = ".lock"
 #: what a trial can come to
 OUTCOMES = ("success", "failure", "refused", "error", "timeout", "crashed", "interrupted")
 
@@ -154,7 +156,6 @@ def plan_cells(reasoner, spec: CampaignSpec) -> list[CellPlan]:
 
     kb = reasoner.kb
     try:
-        reasoner.check_names()
         for task in spec.tasks:
             reasoner.check_names(task=task)
         for robot in spec.robots:
@@ -393,7 +394,7 @@ class CampaignStore:
                 return CampaignSpec.from_json(data["spec"])
             except (ValueError, KeyError, TypeError) as exc:
                 raise CampaignError(f"--resume: {spec_file} is not a campaign's spec: {exc}") from None
-        if root.exists() and any(root.iterdir()):
+        if root.exists() and any(p.name != LOCK_NAME for p in root.iterdir()):
             if spec_file.is_file():
                 raise CampaignError(f"{root} holds a campaign: add --resume to continue it, or choose another --out")
             raise CampaignError(f"the output directory {root} is not empty and holds no campaign: choose another --out")
@@ -403,6 +404,25 @@ class CampaignStore:
         if not os.access(parent, os.W_OK | os.X_OK):
             raise CampaignError(f"cannot create the output directory {root}")
         return None
+
+    @contextmanager
+    def hold(self) -> Iterator[None]:
+        """Hold the campaign directory for this process (``fcntl.flock`` on ``.lock``, made
+        with the directory): CampaignError at once when another ``robohow bench`` holds it
+        (two would run the same trials and clear each other's directories).  The lock goes
+        with the process, however it ends."""
+        import fcntl
+
+        self.root.mkdir(parents=True, exist_ok=True)
+        fd = os.open(self.root / LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                raise CampaignError(f"another robohow bench is running in {self.root}") from None
+            yield
+        finally:
+            os.close(fd)  # releases the lock
 
     def start(self, spec: CampaignSpec, cells: Sequence[CellPlan]) -> None:
         """Write the spec (keeping the campaign's id when resumed) and the cells."""

@@ -193,27 +193,29 @@ def test_a_campaign_refuses_bad_input_and_leaves_its_directory_alone(campaign, t
 def test_a_killed_campaign_resumes_without_running_its_finished_trials(tmp_path):
     layer, out = tmp_path / "kb", tmp_path / "out"
     layer.mkdir()
-    args = ["bench", "--kb", str(layer), "--tasks", "open_drawer", "--robots", "panda", "--seeds", "0-3",
+    args = ["bench", "--kb", str(layer), "--tasks", "open_drawer", "--robots", "panda", "--seeds", "0-11",
             "--workers", "1", "--no-plots", "--out", str(out)]
     p = subprocess.Popen(EXE + args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     trials = out / "trials" / "open_drawer-chest_of_drawers-panda-near"
     deadline = time.monotonic() + 300
     while not list(trials.glob("s*/trial.json")) and time.monotonic() < deadline and p.poll() is None:
         time.sleep(0.1)
+    other = robohow("bench", "--out", str(out), "--resume", "--kb", str(layer))  # while the first runs
+    assert other.returncode == 2 and f"another robohow bench is running in {out}" in other.stderr, other.stderr
     p.send_signal(signal.SIGTERM)
     _, err = p.communicate(timeout=60)
     assert p.returncode == 143, err
     done = {f.parent.name: f.stat().st_mtime_ns for f in trials.glob("s*/trial.json")}
-    assert 1 <= len(done) < 4, err
+    assert 1 <= len(done) < 12, err
     assert "--resume" in err
     p2 = robohow("bench", "--out", str(out), "--resume", "--kb", str(layer))
     assert p2.returncode == 0, p2.stderr
-    assert f"resuming: {len(done)} trials done, {4 - len(done)} to run" in p2.stderr
+    assert f"resuming: {len(done)} trials done, {12 - len(done)} to run" in p2.stderr
     after = {f.parent.name: f.stat().st_mtime_ns for f in trials.glob("s*/trial.json")}
-    assert sorted(after) == ["s0", "s1", "s2", "s3"]
+    assert sorted(after) == sorted(f"s{i}" for i in range(12))
     assert all(after[k] == v for k, v in done.items())  # not run again
     data = json.loads((out / "campaign.json").read_text())
-    assert data["cells"][0]["trials"] == 4 and len(data["trials"]) == 4
+    assert data["cells"][0]["trials"] == 12 and len(data["trials"]) == 12
 
 
 def test_a_trial_over_its_time_is_recorded_and_the_campaign_goes_on(tmp_path):
