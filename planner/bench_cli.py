@@ -18,6 +18,7 @@ from planner.console import err as _err
 __all__ = ["cmd_bench", "Progress", "write_outputs"]
 
 GRID_OPTIONS = ("tasks", "robots", "objects", "placements", "seeds")
+EPISODES_EVERY_S = 30.0  #: s between rewrites of a running campaign's episodes file
 
 
 class Progress:
@@ -63,22 +64,26 @@ def _duration(s: float) -> str:
     return f"{s // 3600}h{s % 3600 // 60:02d}m" if s >= 3600 else (f"{s // 60}m{s % 60:02d}s" if s >= 60 else f"{s}s")
 
 
+def write_episodes_now(store, cells, spec, layer: Path) -> Path:
+    """The campaign's episodes file as its records are now (ontology.episodes)."""
+    from ontology.episodes import programs_of, write_episodes
+
+    return write_episodes(layer, store.campaign_id, store.records(spec.jobs(cells)),
+                          programs=programs_of(store.root, [c.cell.key for c in cells if c.simulate]))
+
+
 def write_outputs(store, cells, spec, *, command: str, layer: Optional[Path] = None) -> dict:
     """campaign.json, campaign.md and report.html from what the store holds now, and the
     trials as episodes in the knowledge base's episodes layer of ``layer``."""
-    from ontology.episodes import programs_of, write_episodes
     from planner.campaign import aggregate, atomic_write
     from planner.campaign_html import html_report
     from planner.campaign_report import markdown
 
-    records = store.records(spec.jobs(cells))
-    campaign = aggregate(cells, records, spec)
+    campaign = aggregate(cells, store.records(spec.jobs(cells)), spec)
     campaign["command"] = command
     campaign["id"] = store.campaign_id
     if layer is not None:
-        path = write_episodes(layer, store.campaign_id, records,
-                              programs=programs_of(store.root, [c.cell.key for c in cells if c.simulate]))
-        campaign["episodes"] = str(path)
+        campaign["episodes"] = str(write_episodes_now(store, cells, spec, layer))
     atomic_write(store.root / "campaign.json", json.dumps(campaign, indent=1, allow_nan=False) + "\n")
     atomic_write(store.root / "campaign.md", markdown(campaign, command=command))
     atomic_write(store.root / "report.html", html_report(campaign, store.root))
@@ -145,9 +150,14 @@ def _run(args, store, spec, cells, *, resumed: bool) -> int:
     executor = _executor(args, kb_layer, spec)
     progress = Progress(len(jobs), len(jobs) - len(todo), quiet=args.quiet)
 
+    last_episodes = [time.monotonic()]
+
     def on_done(job, output) -> None:
         store.save(job, output)
         progress.update(output.record)
+        if time.monotonic() - last_episodes[0] >= EPISODES_EVERY_S:  # the experience kept current
+            write_episodes_now(store, cells, spec, layer)
+            last_episodes[0] = time.monotonic()
 
     try:
         executor.run(todo, on_done)
@@ -174,7 +184,8 @@ def _executor(args, kb_layer: str, spec):
     try:
         if args.ray:
             return RayExecutor(args.ray, kb_layer=kb_layer, timeout_s=spec.trial_timeout_s, workers=args.workers)
-        return LocalPool(args.workers or 1, kb_layer=kb_layer, timeout_s=spec.trial_timeout_s)
+        return LocalPool(args.workers or 1, kb_layer=kb_layer, timeout_s=spec.trial_timeout_s,
+                         memory_limit_mb=1024 * args.worker_memory)
     except CampaignError as exc:
         raise CommandError(str(exc)) from None
 
@@ -215,6 +226,9 @@ def add_parser(sub, parents) -> None:
     b.add_argument("--resume", action="store_true", help="continue the campaign in --out (its own grid)")
     b.add_argument("--trial-timeout", type=_positive(float), default=1800.0, metavar="S",
                    help="wall seconds one trial may take (default 1800), then it is recorded as a timeout")
+    b.add_argument("--worker-memory", type=_positive(float), default=6.0, metavar="GB",
+                   help="resident memory a local worker may use (default 6); a trial past it is stopped and "
+                   "recorded as crashed")
     b.add_argument("--max-time", type=_seconds, default=None, metavar="S",
                    help="simulated-time budget of each trial (default: its program's)")
     b.add_argument("--video", action="store_true", help="record each trial's run.gif")

@@ -10,7 +10,8 @@ last line), one whose worker dies ``crashed``, and one that runs longer than the
 :class:`LocalPool` keeps ``workers`` processes (started by ``spawn``: nothing of the
 parent's SWI-Prolog or PyBullet is inherited) that import the project and load the
 knowledge base once and then run trial after trial (a trial does not pay the ~4 s of a
-fresh ``robohow run``).  A timed-out or dead worker is replaced.  Ctrl-C or SIGTERM in the
+fresh ``robohow run``).  A timed-out or dead worker is replaced, and so is one whose
+resident memory passes its limit (its trial is recorded ``crashed``, with why).  Ctrl-C or SIGTERM in the
 parent stops the workers (their trials are not recorded: ``--resume`` runs them again).
 
 :class:`RayExecutor` runs each trial as a Ray task on the cluster at ``address``
@@ -31,9 +32,20 @@ from typing import Callable, Optional, Sequence
 
 from planner.campaign import CampaignError, Job, TrialOutput, failed_record, run_job, worker_reasoner
 
-__all__ = ["LocalPool", "RayExecutor", "STOP_GRACE_S"]
+__all__ = ["LocalPool", "RayExecutor", "STOP_GRACE_S", "DEFAULT_MEMORY_LIMIT_MB"]
 
 STOP_GRACE_S = 5.0  #: s a stopped worker has to clean up (its temporary files) before it is killed
+DEFAULT_MEMORY_LIMIT_MB = 6144.0  #: a worker using more is stopped and its trial recorded as crashed
+MEMORY_POLL_S = 1.0  #: s between looks at the workers' memory
+
+
+def _rss_mb(pid: int) -> float:
+    """A process's resident memory [MB] (0 when it cannot be read: it is gone)."""
+    try:
+        with open(f"/proc/{pid}/statm") as fh:
+            return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2 ** 20
+    except (OSError, ValueError, IndexError):
+        return 0.0
 
 OnDone = Callable[[Job, TrialOutput], None]
 
@@ -84,10 +96,12 @@ class _Worker:
 class LocalPool:
     """``workers`` local processes (module docstring)."""
 
-    def __init__(self, workers: int, *, kb_layer: Optional[str] = None, timeout_s: float = 1800.0):
+    def __init__(self, workers: int, *, kb_layer: Optional[str] = None, timeout_s: float = 1800.0,
+                 memory_limit_mb: float = DEFAULT_MEMORY_LIMIT_MB):
         if workers < 1:
             raise CampaignError(f"--workers {workers}: at least 1")
         self.size, self.kb_layer, self.timeout_s = workers, kb_layer, timeout_s
+        self.memory_limit_mb = float(memory_limit_mb)
         self._ctx = multiprocessing.get_context("spawn")
         self._workers: list[_Worker] = []
 
@@ -123,6 +137,8 @@ class LocalPool:
                         w.conn.send(w.job)
                 busy = [w for w in self._workers if w.job is not None]
                 timeout = max(0.0, min(w.started for w in busy) + self.timeout_s - time.monotonic()) if busy else None
+                if busy:  # look at the workers' memory at least once a second
+                    timeout = min(timeout, MEMORY_POLL_S)
                 ready = wait([w.conn for w in self._workers] + [w.process.sentinel for w in self._workers],
                              timeout=timeout)
                 for w in list(self._workers):
@@ -148,6 +164,12 @@ class LocalPool:
                                                 f"(exit code {code})")
                         on_done(job, TrialOutput(failed_record(
                             job, "crashed", f"the worker process died (exit code {code}) during the trial")))
+                    elif w.job is not None and _rss_mb(w.process.pid) > self.memory_limit_mb:
+                        job, used = w.job, _rss_mb(w.process.pid)
+                        self._retire(w, kill=True)
+                        on_done(job, TrialOutput(failed_record(
+                            job, "crashed", f"stopped: the trial's worker used {used:.0f} MB of memory (the limit "
+                            f"is {self.memory_limit_mb:.0f} MB, --worker-memory)", time.monotonic() - w.started)))
                     elif w.job is not None and time.monotonic() - w.started >= self.timeout_s:
                         job, elapsed = w.job, time.monotonic() - w.started
                         self._retire(w, kill=True)

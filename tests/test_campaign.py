@@ -228,6 +228,16 @@ def test_a_trial_over_its_time_is_recorded_and_the_campaign_goes_on(tmp_path):
     assert t["outcome"] == "timeout" and "0.5 s" in t["failure_cause"]
 
 
+def test_a_trial_over_its_memory_is_stopped_and_recorded(tmp_path):
+    layer, out = tmp_path / "kb", tmp_path / "out"
+    layer.mkdir()
+    p = robohow("bench", "--kb", str(layer), "--tasks", "open_drawer", "--robots", "panda", "--seeds", "0",
+                "--worker-memory", "0.15", "--out", str(out))
+    assert p.returncode == 0, p.stderr
+    t = json.loads((out / "campaign.json").read_text())["trials"][0]
+    assert t["outcome"] == "crashed" and "MB of memory (the limit is 154 MB" in t["failure_cause"]
+
+
 def test_a_trial_that_raises_is_recorded_as_crashed():
     from planner.executors import LocalPool
 
