@@ -10,7 +10,7 @@ import shlex
 import sys
 import time
 from pathlib import Path
-from typing import Optional
+from typing import Optional, Sequence
 
 from planner.console import EXIT_BAD_INPUT, EXIT_OK, CommandError, interruptible
 from planner.console import err as _err
@@ -23,34 +23,53 @@ EPISODES_EVERY_S = 30.0  #: s between rewrites of a running campaign's episodes 
 
 class Progress:
     """A progress line on standard error: trials done of all, the rate, the time left and
-    the last trial; redrawn in place on a terminal, a line per trial otherwise."""
+    the last trial; redrawn in place on a terminal, a line per trial otherwise.
 
-    def __init__(self, total: int, done: int = 0, *, stream=None, quiet: bool = False):
-        self.total, self.done, self.new = total, done, 0
+    The time left is each remaining trial's expected wall time (the mean of its cell's
+    finished trials, else of its robot's, else of all), summed over ``workers`` in parallel:
+    a campaign whose slow cells come last (TALOS' printer) is not read off a mean rate."""
+
+    def __init__(self, remaining: Sequence, done: int = 0, *, workers: int = 1, stream=None, quiet: bool = False):
+        self.remaining = {job.key: job for job in remaining}
+        self.total, self.done, self.new = len(remaining) + done, done, 0
+        self.workers = max(1, workers)
         self.stream = stream or sys.stderr
         self.quiet = quiet
         self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
         self.t0 = time.monotonic()
-        self.outcomes: dict[str, int] = {}
+        self._walls: dict[str, list] = {}  # cell key, robot, "" -> finished trials' wall times
 
     def update(self, record: dict) -> None:
         self.done += 1
         self.new += 1
-        self.outcomes[record["outcome"]] = self.outcomes.get(record["outcome"], 0) + 1
+        self.remaining.pop(record["key"], None)
+        wall = record.get("wall_time_s")
+        if wall is not None:
+            for k in (record["cell"], record["robot"], ""):
+                self._walls.setdefault(k, []).append(float(wall))
         if self.quiet:
             return
         elapsed = time.monotonic() - self.t0
         rate = self.new / elapsed if elapsed > 0 else 0.0
-        left = (self.total - self.done) / rate if rate > 0 else float("nan")
         width = 24
         filled = int(width * self.done / self.total) if self.total else width
         bar = "#" * filled + "." * (width - filled)
         line = (f"[{bar}] {self.done}/{self.total} trials, {rate * 60:.1f}/min, "
-                f"{_duration(left)} left | {record['key']}: {record['outcome']}")
+                f"{_duration(self.time_left())} left | {record['key']}: {record['outcome']}")
         if self.tty:
             print("\r" + line[:160].ljust(160), end="", file=self.stream, flush=True)
         else:
             print(line, file=self.stream, flush=True)
+
+    def time_left(self) -> float:
+        """Seconds the remaining trials are expected to take (nan before any finished)."""
+        if not self._walls.get(""):
+            return float("nan")
+        total = 0.0
+        for job in self.remaining.values():
+            seen = self._walls.get(job.cell.key) or self._walls.get(job.cell.robot) or self._walls[""]
+            total += sum(seen) / len(seen)
+        return total / self.workers
 
     def finish(self) -> None:
         if self.tty and not self.quiet and self.new:
@@ -148,7 +167,8 @@ def _run(args, store, spec, cells, *, resumed: bool) -> int:
     layer = layer_dir(args)
     kb_layer = str(layer)
     executor = _executor(args, kb_layer, spec)
-    progress = Progress(len(jobs), len(jobs) - len(todo), quiet=args.quiet)
+    progress = Progress(todo, len(jobs) - len(todo), workers=getattr(executor, "size", None)
+                        or getattr(executor, "slots", 1), quiet=args.quiet)
 
     last_episodes = [time.monotonic()]
 

@@ -317,3 +317,19 @@ def test_a_trial_comes_out_the_same_whatever_its_worker_ran_before():
     again = run_job(job, layer).record
     for key in ("outcome", "sim_time_s", "path", "state_times", "qp_residual_max", "largest_slacks"):
         assert again[key] == first[key], key
+
+
+def test_the_time_left_counts_each_remaining_trial_by_its_cells_pace():
+    import io
+
+    from planner.bench_cli import Progress
+
+    fast, slow = Cell("open_drawer", "chest_of_drawers", "panda", "near"), Cell("roll_dough", "dough", "talos", "near")
+    jobs = [Job(fast, s) for s in range(4)] + [Job(slow, s) for s in range(3)]
+    progress = Progress(jobs, workers=2, stream=io.StringIO())
+    assert progress.time_left() != progress.time_left()  # nan: nothing finished yet
+    progress.update(_record(fast, 0, "success", True, wall_time_s=1.0))
+    assert progress.time_left() == pytest.approx((3 * 1.0 + 3 * 1.0) / 2)  # talos: only the overall mean yet
+    progress.update(_record(slow, 0, "failure", False, wall_time_s=100.0))
+    assert progress.time_left() == pytest.approx((3 * 1.0 + 2 * 100.0) / 2)
+    assert "6/7" not in progress.stream.getvalue() and "2/7 trials" in progress.stream.getvalue()
