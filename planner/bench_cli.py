@@ -112,7 +112,7 @@ def write_outputs(store, cells, spec, *, command: str, layer: Optional[Path] = N
 @interruptible
 def cmd_bench(args) -> int:
     from planner.campaign import CampaignError, CampaignSpec, CampaignStore, parse_seeds, plan_cells
-    from planner.kb_cli import open_reasoner
+    from planner.kb_cli import layer_dir, open_reasoner
 
     out = Path(args.out) if args.out else Path("campaigns") / time.strftime("%Y%m%d-%H%M%S")
     store = CampaignStore(out)
@@ -143,18 +143,20 @@ def cmd_bench(args) -> int:
         cells = plan_cells(reasoner, spec)
     except CampaignError as exc:
         raise CommandError(str(exc)) from None
+    layer = layer_dir(args)
+    executor = _executor(args, str(layer), spec)  # before anything is written: a bad --ray leaves nothing
     try:
         with store.hold():  # one robohow bench at a time in a campaign directory
             if store.check_new(resume=args.resume) != stored:  # another one got in before the lock
                 raise CampaignError(f"{out} changed while this campaign was being planned; run it again")
-            return _run(args, store, spec, cells, resumed=stored is not None)
+            return _run(args, store, spec, cells, executor, layer, resumed=stored is not None)
     except CampaignError as exc:
         raise CommandError(str(exc)) from None
+    finally:
+        executor.close()
 
 
-def _run(args, store, spec, cells, *, resumed: bool) -> int:
-    from planner.kb_cli import layer_dir
-
+def _run(args, store, spec, cells, executor, layer: Path, *, resumed: bool) -> int:
     out = store.root
     jobs = spec.jobs(cells)
     store.start(spec, cells)
@@ -164,9 +166,6 @@ def _run(args, store, spec, cells, *, resumed: bool) -> int:
          f"{len(cells) - sim} not (the knowledge base's reasons go into the report)"
          + (f"; resuming: {len(jobs) - len(todo)} trials done, {len(todo)} to run" if resumed else ""))
     command = "robohow " + " ".join(shlex.quote(a) for a in (args.argv or ["bench"]))
-    layer = layer_dir(args)
-    kb_layer = str(layer)
-    executor = _executor(args, kb_layer, spec)
     progress = Progress(todo, len(jobs) - len(todo), workers=getattr(executor, "size", None)
                         or getattr(executor, "slots", 1), quiet=args.quiet)
 
@@ -183,13 +182,11 @@ def _run(args, store, spec, cells, *, resumed: bool) -> int:
         executor.run(todo, on_done)
     except BaseException:  # Ctrl-C, SIGTERM: keep what finished, say where it is
         progress.finish()
-        executor.close()
         write_outputs(store, cells, spec, command=command, layer=layer)
         _err(f"stopped: {progress.done}/{len(jobs)} trials recorded in {out}; continue with "
              f"robohow bench --out {shlex.quote(str(out))} --resume")
         raise
     progress.finish()
-    executor.close()
     campaign = write_outputs(store, cells, spec, command=command, layer=layer)
     _print_matrix(campaign)
     print(f"outputs in {out}/ (campaign.json, campaign.md, report.html, trials/); "

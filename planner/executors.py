@@ -194,6 +194,24 @@ class LocalPool:
             self._retire(w, kill=True)
 
 
+CONNECT_TIMEOUT_S = 10.0  #: s to reach a Ray cluster's address before giving up on it
+
+
+def _check_reachable(address: str) -> None:
+    """CampaignError unless ``host:port`` (or ``ray://host:port``) accepts a TCP connection
+    within :data:`CONNECT_TIMEOUT_S`."""
+    import socket
+
+    target = address[len("ray://"):] if address.startswith("ray://") else address
+    host, sep, port = target.rpartition(":")
+    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise CampaignError(f"--ray {address}: not an address (host:port, ray://host:port, auto or local)")
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=CONNECT_TIMEOUT_S).close()
+    except OSError as exc:
+        raise CampaignError(f"--ray {address}: cannot reach {host}:{port} ({exc.strerror or exc})") from None
+
+
 def _ray_trial(job: Job, kb_layer: Optional[str]) -> TrialOutput:
     try:
         return run_job(job, kb_layer)
@@ -219,6 +237,8 @@ class RayExecutor:
         if address == "local":  # a local instance of our own, sized by --workers
             kwargs.update(num_cpus=workers or os.cpu_count(), object_store_memory=200 * 2 ** 20)
         else:
+            if address != "auto":
+                _check_reachable(address)  # Ray itself retries an address that answers nothing for minutes
             kwargs.update(address=address)
         try:
             ray.init(**kwargs)

@@ -176,6 +176,10 @@ def test_a_campaign_refuses_bad_input_and_leaves_its_directory_alone(campaign, t
         (["--out", str(tmp_path / "none"), "--resume"], "holds no campaign"),
         (["--out", str(out), "--resume", "--tasks", "open_drawer"], "drop --tasks"),
         (["--tasks", "open_drawer", "--workers", "0", "--out", str(tmp_path / "a")], "must be positive"),
+        (["--tasks", "open_drawer", "--robots", "panda", "--ray", "127.0.0.1:1", "--out", str(tmp_path / "a")],
+         "--ray 127.0.0.1:1: cannot reach 127.0.0.1:1"),
+        (["--tasks", "open_drawer", "--robots", "panda", "--ray", "nonsense", "--out", str(tmp_path / "a")],
+         "not an address"),
     ]
     for args, message in cases:
         capsys.readouterr()
