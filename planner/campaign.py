@@ -448,7 +448,18 @@ class CampaignStore:
         return self.root / "trials" / job.cell.key / f"s{job.seed}"
 
     def done(self, job: Job) -> bool:
-        return (self.trial_dir(job) / "trial.json").is_file()
+        return self._record(job) is not None
+
+    def _record(self, job: Job) -> Optional[dict]:
+        """The trial's record, or None when it has none that reads as one (a file edited
+        or cut short by hand: the trial is run again)."""
+        f = self.trial_dir(job) / "trial.json"
+        try:
+            data = json.loads(f.read_text())
+        except (OSError, ValueError):
+            return None
+        return data if isinstance(data, dict) and data.get("key") == job.key and data.get("outcome") in OUTCOMES \
+            else None
 
     def save(self, job: Job, output: TrialOutput) -> None:
         """The trial's files, then its record (atomically: a record means the files are all there)."""
@@ -463,12 +474,7 @@ class CampaignStore:
         atomic_write(d / "trial.json", json.dumps(output.record, indent=1, allow_nan=False, default=_jsonable) + "\n")
 
     def records(self, jobs: Iterable[Job]) -> list[dict]:
-        out = []
-        for job in jobs:
-            f = self.trial_dir(job) / "trial.json"
-            if f.is_file():
-                out.append(json.loads(f.read_text()))
-        return out
+        return [r for r in map(self._record, jobs) if r is not None]
 
 
 def _jsonable(value):

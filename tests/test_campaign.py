@@ -202,7 +202,7 @@ def test_a_killed_campaign_resumes_without_running_its_finished_trials(tmp_path)
     p = subprocess.Popen(EXE + args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     trials = out / "trials" / "open_drawer-chest_of_drawers-panda-near"
     deadline = time.monotonic() + 300
-    while not list(trials.glob("s*/trial.json")) and time.monotonic() < deadline and p.poll() is None:
+    while len(list(trials.glob("s*/trial.json"))) < 2 and time.monotonic() < deadline and p.poll() is None:
         time.sleep(0.1)
     other = robohow("bench", "--out", str(out), "--resume", "--kb", str(layer))  # while the first runs
     assert other.returncode == 2 and f"another robohow bench is running in {out}" in other.stderr, other.stderr
@@ -210,8 +210,11 @@ def test_a_killed_campaign_resumes_without_running_its_finished_trials(tmp_path)
     _, err = p.communicate(timeout=60)
     assert p.returncode == 143, err
     done = {f.parent.name: f.stat().st_mtime_ns for f in trials.glob("s*/trial.json")}
-    assert 1 <= len(done) < 12, err
+    assert 2 <= len(done) < 12, err
     assert "--resume" in err
+    broken = sorted(done)[0]  # a record cut short by hand: that trial runs again
+    (trials / broken / "trial.json").write_text('{"key": "open_dr')
+    done.pop(broken)
     p2 = robohow("bench", "--out", str(out), "--resume", "--kb", str(layer))
     assert p2.returncode == 0, p2.stderr
     assert f"resuming: {len(done)} trials done, {12 - len(done)} to run" in p2.stderr
