@@ -8,7 +8,7 @@ minor axis (known here from the start shape: the first roll across the major axi
 alternating), the pin 12, 11, 10, 9, 8 mm above the table.  Reported: the time per roll
 (p50 / p95 / max [ms], both strokes), the pin steps per roll and the volume drift over all
 the rolls (relative).  After each roll, in a PyBullet world with the table: the height
-field made anew from the model (what ``sim.dough_scene.DoughBody`` does when the dough has
+field's data replaced from the model, in place (what ``sim.dough_scene.DoughBody`` does when the dough has
 changed, at most every 0.25 s of simulated time) [ms]; the overhead camera's image at
 320 x 240 (TinyRenderer, not vision: reported apart) [ms]; and the vision on it
 (``perception.dough_source.DoughVisionSource.measure``: the outline twice, the second time
