@@ -68,8 +68,9 @@ class SlackRecorder:
 
     The QP's slack on a row is what its solution leaves of the row's demand (the rate the
     constraint asks for, in its units per second): 0 where it is met.  Per task the largest
-    values are kept as arrays (a row's place in its level is fixed while its task runs) and
-    named when the task ends, so that a step costs a few array operations.
+    values are kept as arrays (a row's place in its level is fixed while its task runs),
+    named from the task's rows when it starts and folded into the run's when it ends, so
+    that a step costs a few array operations.
     """
 
     def __init__(self):
