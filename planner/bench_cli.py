@@ -229,7 +229,8 @@ def add_parser(sub, parents) -> None:
     b.add_argument("--robots", nargs="+", metavar="ROBOT",
                    help="robots (default: every robot of the knowledge base; robohow kb robots)")
     b.add_argument("--objects", nargs="+", metavar="OBJECT",
-                   help="objects, each with every task (default: each task's own)")
+                   help="objects, each with every task (default: each task's own, or for a task without "
+                   "one every object that has what it needs)")
     b.add_argument("--placements", nargs="+", choices=("near", "far", "in_room"),
                    help="placements (default: each task's own)")
     b.add_argument("--seeds", help="seeds: 0-9, 1,3,5 (default 0-9)")
