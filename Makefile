@@ -51,4 +51,4 @@ bench: setup
 	$(BIN)/python benchmarks/controller_step.py --json
 
 clean:
-	rm -rf $(VENV) runs campaigns .pytest_cache .hypothesis
+	rm -rf $(VENV) runs .pytest_cache .hypothesis
