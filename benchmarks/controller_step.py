@@ -280,20 +280,34 @@ def scene_snapshot(robot: str, placement: str = "near") -> Snapshot:
     from sim.scene import build_scene, kind_for
     from sim.world import World
 
+    from planner.runner import map_sources
+    from planner.sensing import SceneTruth, Sensing
+
     kb, reasoner = _knowledge()
     data = program_data(robot, placement)
     platform = PlatformModel.from_kb(kb, robot)
     obj = reasoner.default_object(TASK)
     kind = kind_for(kb, obj)
+    model = kind.model_from_kb(kb, obj)
     world = World()
     try:
-        scene = build_scene(world, platform, [kind.model_from_kb(kb, obj)], seed=SEED, placement=placement,
-                            kinds=[kind])
+        scene = build_scene(world, platform, [model], seed=SEED, placement=placement, kinds=[kind])
         P, R, _ = scene.robot.base_state()
         movable = list(scene.robot.movable_joints)
         joints = dict(zip(movable, scene.robot.joint_positions(movable).tolist()))
         frames = {prim["object_frame"] for prim in data["primitives"].values()}
-        objects = {f: tuple(np.array(v, float) for v in scene.link_state(f))
+        # the frames as the run's sensing gives them: the objects' links, and what the
+        # sources publish (a far program's obstacles/nearest_<k> faces)
+        sources = [SceneTruth(scene)] + map_sources(program_from_data(data), scene, [model.scene_name],
+                                                    lambda alias: scene.robot.frame_pose(alias)[0])
+
+        def root_pose(name):
+            body = scene.objects[name]
+            return body.link_pose(body.model.root)
+
+        sensing = Sensing(sources, scene.link_state, root_pose)
+        sensing.update(0.0)
+        objects = {f: tuple(np.array(v, float) for v in sensing.frame(f))
                    for f in sorted(frames) if f != "world" and not f.startswith("robot/")}
         external = {**scene.object_values(), **scene.robot_signals()}
     finally:
