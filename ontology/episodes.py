@@ -192,10 +192,6 @@ def experience(graph: Graph, *, task: str, obj: str, robot: str, placement: Opti
     return out
 
 
-def episode_count(graph: Graph) -> int:
-    return sum(1 for _ in graph.subjects(RDF.type, RH.Episode))
-
-
 def programs_of(store_root: Path, cells: Sequence[str]) -> dict:
     """cell key -> {state: task} from the first trial of each cell that kept its program.json."""
     import json

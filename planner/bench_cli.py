@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 from typing import Optional, Sequence
 
-from planner.console import EXIT_BAD_INPUT, EXIT_OK, CommandError, interruptible
+from planner.console import EXIT_OK, CommandError, interruptible
 from planner.console import err as _err
 
 __all__ = ["cmd_bench", "Progress", "write_outputs"]

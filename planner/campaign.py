@@ -23,7 +23,6 @@ import json
 import math
 import os
 import shutil
-import statistics
 import tempfile
 from collections import Counter
 from contextlib import contextmanager
@@ -614,8 +613,3 @@ def _best(cells: list[dict]) -> list[dict]:
                         "success_rate": top["success_rate"], "time_s_p50": top["time_s"]["p50"],
                         "others": {c["robot"]: c["success_rate"] for c in cs if c is not top}})
     return out
-
-
-def median(xs) -> Optional[float]:
-    xs = [x for x in xs if x is not None]
-    return statistics.median(xs) if xs else None
