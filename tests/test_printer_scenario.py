@@ -248,7 +248,7 @@ def test_how_close_the_camera_refines_is_knowledge(kb):
 
     from ontology.kb import RH
     from planner.console import CommandError
-    from planner.plan import _refine_within
+    from planner.source_kinds import _refine_within
 
     look = SimpleNamespace(type="external", variable="printer/estimate_range", upper=1.5)
     program = SimpleNamespace(monitors={"estimated_close": look})

@@ -133,3 +133,22 @@ def test_talos_stands_and_a_push_is_a_fall_that_ends_the_run(kb):
     assert pushed.final_state == "failure"
     assert pushed.transitions[-1]["event"] in ("fell", "fell_down")
     assert pushed.sim_time_s < 3.0
+
+
+def test_the_sources_a_program_calls_for_come_from_the_registry_by_what_they_publish(monkeypatch):
+    """planner.source_kinds: a monitor reading <object>/<variable> gets the source registered
+    for <variable>; nothing else is made, and a new entry needs no change in the planner."""
+    from types import SimpleNamespace
+
+    from planner import source_kinds
+
+    made = []
+    monkeypatch.setitem(source_kinds.SOURCES, "wetness", lambda kb, program, platform, model, obj:
+                        made.append((model.scene_name, obj)) or "factory")
+    model = SimpleNamespace(scene_name="towel")
+    watching = SimpleNamespace(monitors={"dry": SimpleNamespace(type="external", variable="towel/wetness"),
+                                         "t": SimpleNamespace(type="external", variable="state_time")})
+    assert source_kinds.perception_sources(None, watching, None, model, "towel") == ["factory"]
+    assert made == [("towel", "towel")]
+    unwatched = SimpleNamespace(monitors={"t": SimpleNamespace(type="external", variable="state_time")})
+    assert source_kinds.perception_sources(None, unwatched, None, model, "towel") == []
