@@ -15,8 +15,6 @@ so recorded experience cannot change what is inferred about the shipped individu
 from __future__ import annotations
 
 import hashlib
-import os
-import tempfile
 from collections import Counter
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
@@ -25,6 +23,7 @@ from typing import Iterable, Optional, Sequence
 
 from rdflib import RDF, XSD, BNode, Graph, Literal, URIRef
 
+from ontology.extension import write_atomically
 from ontology.kb import RH
 
 __all__ = ["EPISODES_DIRNAME", "episodes_dir", "write_episodes", "load_episodes", "Experience", "experience",
@@ -90,19 +89,9 @@ def write_episodes(layer_dir: Path, campaign: str, records: Iterable[dict], *, p
             if state in tasks:
                 add((d, RH.stateTask, Literal(tasks[state])))
             add((d, RH.seconds, Literal(float(seconds), datatype=XSD.double)))
-    folder = episodes_dir(layer_dir)
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"{_safe_name(campaign)}.ttl"
+    path = episodes_dir(layer_dir) / f"{_safe_name(campaign)}.ttl"
     text = f"# robohow episodes of the campaign {campaign!r}: one rh:Episode per trial\n" + g.serialize(format="turtle")
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_atomically(path, text)
     return path
 
 

@@ -78,12 +78,14 @@ __all__ = [
     "add_file",
     "check_object_graph",
     "default_layer_dir",
+    "directory_lock",
     "layer_files",
     "layer_lock",
     "layer_entries",
     "LayerEntry",
     "load_layered",
     "remove_entry",
+    "write_atomically",
     "yaml_to_turtle",
     "yaml_entry",
     "entry_asset_dir",
@@ -435,7 +437,7 @@ def add_file(path: PathLike, *, layer_dir: Optional[PathLike] = None,
             # layer file names (the next add or remove of that name clears it)
             entry_assets = _store_assets(layer, result.names[0], assets) if assets else None
             try:
-                _write_atomically(result.path, text)
+                write_atomically(result.path, text)
             except BaseException:
                 if entry_assets is not None:
                     shutil.rmtree(entry_assets, ignore_errors=True)
@@ -558,20 +560,28 @@ LOCK_NAME = ".lock"
 
 
 @contextmanager
-def layer_lock(layer: Path) -> Iterator[None]:
-    """Hold the layer's exclusive lock (``fcntl.flock`` on ``<layer>/.lock``, created with
-    the layer directory): ``kb add`` and ``kb remove`` change the layer under it, so that
-    two concurrent changes are serialised and the second one's checks see the first.
-    The lock goes with the process that holds it, however it ends."""
+def directory_lock(folder: Path, *, wait: bool = True) -> Iterator[None]:
+    """Hold a directory's exclusive lock (``fcntl.flock`` on ``<folder>/.lock``, created with
+    the directory); without ``wait``, BlockingIOError at once when another process holds
+    it.  The lock goes with the process that holds it, however it ends."""
     import fcntl
 
-    layer.mkdir(parents=True, exist_ok=True)
-    fd = os.open(layer / LOCK_NAME, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o666)
+    folder.mkdir(parents=True, exist_ok=True)
+    fd = os.open(folder / LOCK_NAME, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o666)
     try:
-        fcntl.flock(fd, fcntl.LOCK_EX)
+        fcntl.flock(fd, fcntl.LOCK_EX if wait else fcntl.LOCK_EX | fcntl.LOCK_NB)
         yield
     finally:
         os.close(fd)  # releases the lock
+
+
+@contextmanager
+def layer_lock(layer: Path) -> Iterator[None]:
+    """Hold the layer's exclusive lock (:func:`directory_lock`): ``kb add`` and ``kb
+    remove`` change the layer under it, so that two concurrent changes are serialised and
+    the second one's checks see the first."""
+    with directory_lock(layer):
+        yield
 
 
 def _layer_state(layer: Path) -> tuple[tuple[str, bytes], ...]:
@@ -616,9 +626,9 @@ def _layer_problem(layer: Path) -> Optional[str]:
     return None
 
 
-def _write_atomically(target: Path, text: str) -> None:
+def write_atomically(target: Path, text: str) -> None:
     """Write ``text`` to ``target`` via a temporary file in the same directory + os.replace,
-    so that a reader of the layer never sees half a file."""
+    so that a reader (of the layer, of a campaign) never sees half a file."""
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.stem}-", suffix=".tmp", dir=target.parent)
     try:
@@ -628,7 +638,7 @@ def _write_atomically(target: Path, text: str) -> None:
             os.fsync(f.fileno())
         umask = os.umask(0)
         os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it 0600; a layer file is an ordinary file
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it 0600; the file is an ordinary one
         os.replace(tmp, target)
     except BaseException:
         try:

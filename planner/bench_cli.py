@@ -83,29 +83,33 @@ def _duration(s: float) -> str:
     return f"{s // 3600}h{s % 3600 // 60:02d}m" if s >= 3600 else (f"{s // 60}m{s % 60:02d}s" if s >= 60 else f"{s}s")
 
 
-def write_episodes_now(store, cells, spec, layer: Path) -> Path:
-    """The campaign's episodes file as its records are now (ontology.episodes)."""
+def write_episodes_now(store, cells, spec, layer: Path, records: Optional[list] = None) -> Path:
+    """The campaign's episodes file as its records are now (``records``: the store's, when
+    the caller has read them already; ontology.episodes)."""
     from ontology.episodes import programs_of, write_episodes
 
-    return write_episodes(layer, store.campaign_id, store.records(spec.jobs(cells)),
+    records = store.records(spec.jobs(cells)) if records is None else records
+    return write_episodes(layer, store.campaign_id, records,
                           programs=programs_of(store.root, [c.cell.key for c in cells if c.simulate]))
 
 
 def write_outputs(store, cells, spec, *, command: str, layer: Optional[Path] = None) -> dict:
     """campaign.json, campaign.md and report.html from what the store holds now, and the
     trials as episodes in the knowledge base's episodes layer of ``layer``."""
-    from planner.campaign import aggregate, atomic_write
+    from ontology.extension import write_atomically
+    from planner.campaign import aggregate
     from planner.campaign_html import html_report
     from planner.campaign_report import markdown
 
-    campaign = aggregate(cells, store.records(spec.jobs(cells)), spec)
+    records = store.records(spec.jobs(cells))
+    campaign = aggregate(cells, records, spec)
     campaign["command"] = command
     campaign["id"] = store.campaign_id
     if layer is not None:
-        campaign["episodes"] = str(write_episodes_now(store, cells, spec, layer))
-    atomic_write(store.root / "campaign.json", json.dumps(campaign, indent=1, allow_nan=False) + "\n")
-    atomic_write(store.root / "campaign.md", markdown(campaign, command=command))
-    atomic_write(store.root / "report.html", html_report(campaign, store.root))
+        campaign["episodes"] = str(write_episodes_now(store, cells, spec, layer, records))
+    write_atomically(store.root / "campaign.json", json.dumps(campaign, indent=1, allow_nan=False) + "\n")
+    write_atomically(store.root / "campaign.md", markdown(campaign, command=command))
+    write_atomically(store.root / "report.html", html_report(campaign, store.root))
     return campaign
 
 

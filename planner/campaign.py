@@ -25,10 +25,12 @@ import os
 import shutil
 import tempfile
 from collections import Counter
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Iterable, Iterator, Optional, Sequence
+
+from ontology.extension import LOCK_NAME, directory_lock, write_atomically
 
 __all__ = ["Cell", "Job", "CellPlan", "TrialOutput", "CampaignSpec", "CampaignError", "CampaignStore", "plan_cells",
            "trial_record", "run_job", "failed_record", "aggregate", "wilson", "parse_seeds", "MAX_SEEDS", "MAX_TRIALS",
@@ -37,7 +39,6 @@ __all__ = ["Cell", "Job", "CellPlan", "TrialOutput", "CampaignSpec", "CampaignEr
 MAX_SEEDS = 10_000  #: seeds one campaign may ask for (a range is checked before it is listed)
 MAX_TRIALS = 100_000  #: trials one campaign may hold
 FORMAT = "robohow-campaign-1"
-LOCK_NAME = ".lock"
 #: what a trial can come to
 OUTCOMES = ("success", "failure", "refused", "error", "timeout", "crashed", "interrupted")
 
@@ -315,9 +316,8 @@ def trial_record(job: Job, trial) -> dict:
         rec["failure_event"] = last["event"]
         rec["failure_cause"] = _cause(s, last)
     rec["qp_residual_max"] = _residual_max(result.trace_header, result.trace)
-    rec["largest_slacks"] = {name: v for name, v in list(s.get("largest_slacks", {}).items())
-                             if v.get("level") != "auxiliary"}
-    rec["largest_slacks"] = dict(list(rec["largest_slacks"].items())[:5])
+    hard = [(name, v) for name, v in s.get("largest_slacks", {}).items() if v.get("level") != "auxiliary"]
+    rec["largest_slacks"] = dict(hard[:5])  # the summary's are largest first
     rec["faults"] = s["fault_count"]
     if s["faults"]:
         rec["first_fault"] = s["faults"][0][:300]
@@ -406,22 +406,15 @@ class CampaignStore:
 
     @contextmanager
     def hold(self) -> Iterator[None]:
-        """Hold the campaign directory for this process (``fcntl.flock`` on ``.lock``, made
-        with the directory): CampaignError at once when another ``robohow bench`` holds it
-        (two would run the same trials and clear each other's directories).  The lock goes
-        with the process, however it ends."""
-        import fcntl
-
-        self.root.mkdir(parents=True, exist_ok=True)
-        fd = os.open(self.root / LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o644)
-        try:
-            try:
-                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        """Hold the campaign directory for this process (``ontology.extension.directory_lock``):
+        CampaignError at once when another ``robohow bench`` holds it (two would run the
+        same trials and clear each other's directories)."""
+        with ExitStack() as stack:
+            try:  # only the taking of the lock: the campaign's own I/O errors are not "another bench"
+                stack.enter_context(directory_lock(self.root, wait=False))
             except BlockingIOError:
                 raise CampaignError(f"another robohow bench is running in {self.root}") from None
             yield
-        finally:
-            os.close(fd)  # releases the lock
 
     def start(self, spec: CampaignSpec, cells: Sequence[CellPlan]) -> None:
         """Write the spec (keeping the campaign's id when resumed) and the cells."""
@@ -430,9 +423,9 @@ class CampaignStore:
         self.root.mkdir(parents=True, exist_ok=True)
         (self.root / "trials").mkdir(exist_ok=True)
         ident = self.campaign_id or f"{self.root.resolve().name}-{uuid.uuid4().hex[:8]}"
-        atomic_write(self.root / "spec.json",
+        write_atomically(self.root / "spec.json",
                      json.dumps({"format": FORMAT, "id": ident, "spec": spec.to_json()}, indent=1) + "\n")
-        atomic_write(self.root / "cells.json", json.dumps([asdict(c) for c in cells], indent=1) + "\n")
+        write_atomically(self.root / "cells.json", json.dumps([asdict(c) for c in cells], indent=1) + "\n")
 
     @property
     def campaign_id(self) -> Optional[str]:
@@ -470,7 +463,7 @@ class CampaignStore:
             if "/" in name or name.startswith("."):
                 raise ValueError(f"a trial file name {name!r}")
             (d / name).write_bytes(data)
-        atomic_write(d / "trial.json", json.dumps(output.record, indent=1, allow_nan=False, default=_jsonable) + "\n")
+        write_atomically(d / "trial.json", json.dumps(output.record, indent=1, allow_nan=False, default=_jsonable) + "\n")
 
     def records(self, jobs: Iterable[Job]) -> list[dict]:
         return [r for r in map(self._record, jobs) if r is not None]
@@ -482,27 +475,6 @@ def _jsonable(value):
     if hasattr(value, "item"):  # numpy scalars
         return value.item()
     raise TypeError(f"{type(value).__name__} is not JSON")
-
-
-def atomic_write(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` whole or not at all (a temporary file in the same
-    directory, flushed, then renamed over it)."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.fchmod(fd, 0o666 & ~umask)  # as open() would make it, not mkstemp's 0600
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
 
 
 # -------------------------------------------------------------------------- statistics

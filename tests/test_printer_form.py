@@ -268,7 +268,7 @@ def test_a_rejected_or_interrupted_add_leaves_no_assets(tmp_path, cache_dir, mon
     def stopped(target, text):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(ext, "_write_atomically", stopped)
+    monkeypatch.setattr(ext, "write_atomically", stopped)
     with pytest.raises(KeyboardInterrupt):
         add_file(EXAMPLE, layer_dir=layer, cache_dir=cache_dir)
     assert layer_files(layer) == [] and not entry_asset_dir(layer, "compact_printer").exists()
