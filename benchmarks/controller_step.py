@@ -280,8 +280,7 @@ def scene_snapshot(robot: str, placement: str = "near") -> Snapshot:
     from sim.scene import build_scene, kind_for
     from sim.world import World
 
-    from planner.runner import map_sources
-    from planner.sensing import SceneTruth, Sensing
+    from planner.runner import scene_sensing
 
     kb, reasoner = _knowledge()
     data = program_data(robot, placement)
@@ -298,14 +297,7 @@ def scene_snapshot(robot: str, placement: str = "near") -> Snapshot:
         frames = {prim["object_frame"] for prim in data["primitives"].values()}
         # the frames as the run's sensing gives them: the objects' links, and what the
         # sources publish (a far program's obstacles/nearest_<k> faces)
-        sources = [SceneTruth(scene)] + map_sources(program_from_data(data), scene, [model.scene_name],
-                                                    lambda alias: scene.robot.frame_pose(alias)[0])
-
-        def root_pose(name):
-            body = scene.objects[name]
-            return body.link_pose(body.model.root)
-
-        sensing = Sensing(sources, scene.link_state, root_pose)
+        sensing, _ = scene_sensing(program_from_data(data), scene, [model])
         sensing.update(0.0)
         objects = {f: tuple(np.array(v, float) for v in sensing.frame(f))
                    for f in sorted(frames) if f != "world" and not f.startswith("robot/")}

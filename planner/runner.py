@@ -37,7 +37,7 @@ from planner.sensing import OBSTACLE_FRAME_PREFIX, NearestObstacles, Sensing, Sc
 from planner.state_machine import StateMachine
 
 __all__ = ["RunError", "RunConfig", "RunResult", "Recorder", "LoopState", "run_loop", "simulate",
-           "run_program", "MAX_SIM_TIME", "make_kinematics", "kinematics_of", "sense_robot", "make_controller",
+           "run_program", "scene_sensing", "MAX_SIM_TIME", "make_kinematics", "kinematics_of", "sense_robot", "make_controller",
            "check_program", "budget_of"]
 
 MAX_SIM_TIME = 1800.0  #: s, the cap of a run's simulated-time budget
@@ -337,15 +337,7 @@ def simulate(program: Program, platform, models: Sequence, cfg: RunConfig, *, ki
             raise RunError(str(exc)) from None
         if cfg.hide_object:
             scene.objects[models[0].scene_name].hide()
-        truth = SceneTruth(scene)
-        all_sources = [truth] + [make(scene, truth) for make in sources] + map_sources(
-            program, scene, [m.scene_name for m in models], lambda alias: scene.robot.frame_pose(alias)[0])
-
-        def root_pose(obj: str):
-            body = scene.objects[obj]
-            return body.link_pose(body.model.root)
-
-        sensing = Sensing(all_sources, scene.link_state, root_pose)
+        sensing, all_sources = scene_sensing(program, scene, models, sources)
         trace, slacks = TraceRecorder(), SlackRecorder()
         recorders = [trace, slacks] + ([VideoRecorder(scene)] if cfg.video else [])
         result = run_loop(program, platform, scene, sensing, recorders, cfg, say=say)
@@ -358,6 +350,21 @@ def simulate(program: Program, platform, models: Sequence, cfg: RunConfig, *, ki
         return result
     finally:
         world.close()
+
+
+def scene_sensing(program: Program, scene, models: Sequence, sources: Sequence[Callable] = ()) -> tuple:
+    """(Sensing, its sources) of a run of ``program`` in ``scene``: the simulation's truth,
+    the perception ``sources`` (factories ``f(scene, truth)``, later ones override earlier
+    ones) and what the robot knows of the layout (:func:`map_sources`)."""
+    truth = SceneTruth(scene)
+    all_sources = [truth] + [make(scene, truth) for make in sources] + map_sources(
+        program, scene, [m.scene_name for m in models], lambda alias: scene.robot.frame_pose(alias)[0])
+
+    def root_pose(obj: str):
+        body = scene.objects[obj]
+        return body.link_pose(body.model.root)
+
+    return Sensing(all_sources, scene.link_state, root_pose), all_sources
 
 
 def map_sources(program: Program, scene, task_objects: Sequence[str],
