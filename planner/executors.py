@@ -164,8 +164,8 @@ class LocalPool:
                                                 f"(exit code {code})")
                         on_done(job, TrialOutput(failed_record(
                             job, "crashed", f"the worker process died (exit code {code}) during the trial")))
-                    elif w.job is not None and _rss_mb(w.process.pid) > self.memory_limit_mb:
-                        job, used = w.job, _rss_mb(w.process.pid)
+                    elif w.job is not None and (used := _rss_mb(w.process.pid)) > self.memory_limit_mb:
+                        job = w.job
                         self._retire(w, kill=True)
                         on_done(job, TrialOutput(failed_record(
                             job, "crashed", f"stopped: the trial's worker used {used:.0f} MB of memory (the limit "

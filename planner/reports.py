@@ -17,14 +17,20 @@ __all__ = ["REPORTS", "run_reports", "trial_metrics"]
 REPORTS = {"Dough": "planner.dough_report"}
 
 
-def run_reports(kinds: Sequence, program, result) -> dict:
-    """The entries of the reports of the run's object kinds (``kinds``: its plan's, its own
-    object's first), merged in that order."""
-    out: dict = {}
+def _report_modules(kinds: Sequence):
+    """The report modules of the run's object kinds (``kinds``: its plan's, its own object's
+    first), in that order."""
     for kind in kinds:
         module = REPORTS.get(getattr(kind, "kb_class", ""))
         if module is not None:
-            out.update(importlib.import_module(module).run_report(program, result))
+            yield importlib.import_module(module)
+
+
+def run_reports(kinds: Sequence, program, result) -> dict:
+    """The entries of the reports of the run's object kinds, merged in their order."""
+    out: dict = {}
+    for module in _report_modules(kinds):
+        out.update(module.run_report(program, result))
     return out
 
 
@@ -46,10 +52,7 @@ def trial_metrics(kinds: Sequence, summary: dict) -> dict:
             out["localisation_mm"] = round(1000 * final["estimate_error_m" if fused else "position_error_m"], 2)
             out["localisation_deg"] = final["estimate_angle_error_deg" if fused else "angle_error_deg"]
             break
-    for kind in kinds:
-        module = REPORTS.get(getattr(kind, "kb_class", ""))
-        if module is not None:
-            metrics = getattr(importlib.import_module(module), "trial_metrics", None)
-            if metrics is not None:
-                out.update(metrics(summary))
+    for module in _report_modules(kinds):
+        if hasattr(module, "trial_metrics"):
+            out.update(module.trial_metrics(summary))
     return out

@@ -109,8 +109,8 @@ def _summary(trial: Trial, options: TrialOptions) -> dict:
     if not result.success and not result.interrupted and result.transitions:
         failed = plan.program.states.get(result.transitions[-1]["from"])
         if failed is not None and failed.help:
-            help_request = failed.help + "".join(f"; {name}: {sensed_line(s)}" for name, s in result.sensing.items()
-                                                 if sensed_line(s))
+            seen = ((name, sensed_line(s)) for name, s in result.sensing.items())
+            help_request = failed.help + "".join(f"; {name}: {line}" for name, line in seen if line)
     summary = {
         "success": success,
         "robot_success": result.success,
