@@ -225,23 +225,24 @@ def test_a_killed_campaign_resumes_without_running_its_finished_trials(tmp_path)
     assert data["cells"][0]["trials"] == 12 and len(data["trials"]) == 12
 
 
-def test_a_trial_over_its_time_is_recorded_and_the_campaign_goes_on(tmp_path):
+def _one_drawer_trial(tmp_path, *options: str) -> dict:
+    """The record of a one-trial campaign (panda's drawer, seed 0) run with ``options``,
+    which ran to its end."""
     layer, out = tmp_path / "kb", tmp_path / "out"
     layer.mkdir()
     p = robohow("bench", "--kb", str(layer), "--tasks", "open_drawer", "--robots", "panda", "--seeds", "0",
-                "--trial-timeout", "0.5", "--out", str(out))
+                *options, "--out", str(out))
     assert p.returncode == 0, p.stderr
-    t = json.loads((out / "campaign.json").read_text())["trials"][0]
+    return json.loads((out / "campaign.json").read_text())["trials"][0]
+
+
+def test_a_trial_over_its_time_is_recorded_and_the_campaign_goes_on(tmp_path):
+    t = _one_drawer_trial(tmp_path, "--trial-timeout", "0.5")
     assert t["outcome"] == "timeout" and "0.5 s" in t["failure_cause"]
 
 
 def test_a_trial_over_its_memory_is_stopped_and_recorded(tmp_path):
-    layer, out = tmp_path / "kb", tmp_path / "out"
-    layer.mkdir()
-    p = robohow("bench", "--kb", str(layer), "--tasks", "open_drawer", "--robots", "panda", "--seeds", "0",
-                "--worker-memory", "0.15", "--out", str(out))
-    assert p.returncode == 0, p.stderr
-    t = json.loads((out / "campaign.json").read_text())["trials"][0]
+    t = _one_drawer_trial(tmp_path, "--worker-memory", "0.15")
     assert t["outcome"] == "crashed" and "MB of memory (the limit is 154 MB" in t["failure_cause"]
 
 

@@ -609,6 +609,18 @@ def test_a_name_order_with_continuous_joints_sets_every_joint():
         assert kin.joint_positions() == pytest.approx(dict(zip(names, values)))
 
 
+def _started(urdf, program, task: str = "approach"):
+    """(kinematics, controller, q) at START with ``task`` started at t = 0 (daqp)."""
+    kin = make_kinematics(urdf)
+    ctrl = make_controller(kin, program, "daqp")
+    q = np.array(START, float)
+    set_q(kin, q)
+    ctrl.check()
+    ctrl.new_step(np.zeros(kin.n))
+    ctrl.start_task(task, 0.0)
+    return kin, ctrl, q
+
+
 def test_a_constraint_in_two_tasks_in_a_row_keeps_its_trajectory(urdf, drawer):
     """approach_x (a trajectory to the handle) is in the approach task and again in the
     next one: there its set-point goes on from where it was, it does not start again from
@@ -616,14 +628,7 @@ def test_a_constraint_in_two_tasks_in_a_row_keeps_its_trajectory(urdf, drawer):
     data = drawer.model_dump(mode="json", exclude_unset=True)
     data["tasks"]["approach_more"] = dict(data["tasks"]["approach"], primary=[
         "align_grasp_axis", "normal_perp_x", "normal_perp_y", "approach_x", "approach_y", "approach_z", "close_gripper"])
-    program = program_from_data(data)
-    kin = make_kinematics(urdf)
-    ctrl = make_controller(kin, program, "daqp")
-    q = np.array(START, float)
-    set_q(kin, q)
-    ctrl.check()
-    ctrl.new_step(np.zeros(kin.n))
-    ctrl.start_task("approach", 0.0)
+    kin, ctrl, q = _started(urdf, program_from_data(data))
     t, qdot = 0.0, np.zeros(kin.n)
     for _ in range(60):  # 0.5 s: the profiles are under way
         set_q(kin, q)
@@ -646,14 +651,8 @@ def test_a_recorders_values_of_every_expression_are_the_steps_own(urdf, drawer):
     """expression_values (one batch of the program's expressions, for the trace) gives the
     numbers expression_value gives, for the active task's expressions and the others, at
     every step of a task and after the next one starts."""
-    kin = make_kinematics(urdf)
-    ctrl = make_controller(kin, drawer, "daqp")
+    kin, ctrl, q = _started(urdf, drawer)
     names = [n for n, e in drawer.expressions.items() if not (getattr(e, "joint", None) == "*")]
-    q = np.array(START, float)
-    set_q(kin, q)
-    ctrl.check()
-    ctrl.new_step(np.zeros(kin.n))
-    ctrl.start_task("approach", 0.0)
     t, qdot = 0.0, np.zeros(kin.n)
     for i in range(90):
         if i == 60:
