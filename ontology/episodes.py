@@ -183,13 +183,13 @@ def experience(graph: Graph, *, task: str, obj: str, robot: str, placement: Opti
 
 def programs_of(store_root: Path, cells: Sequence[str]) -> dict:
     """cell key -> {state: task} from the first trial of each cell that kept its program.json."""
-    import json
+    from controller.documents import read_document
 
     out = {}
     for cell in cells:
         for d in sorted((store_root / "trials" / cell).glob("s*/program.json"))[:1]:
-            try:
-                out[cell] = {s: v.get("task", "") for s, v in json.loads(d.read_text())["states"].items()}
-            except (ValueError, KeyError, AttributeError):
+            try:  # within the bounds of a program file
+                out[cell] = {s: v.get("task", "") for s, v in read_document(d)["states"].items()}
+            except (ValueError, KeyError, AttributeError, TypeError):
                 pass
     return out

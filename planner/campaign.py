@@ -30,6 +30,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Iterable, Iterator, Optional, Sequence
 
+from controller.documents import read_document
 from ontology.extension import LOCK_NAME, directory_lock, write_atomically
 
 __all__ = ["Cell", "Job", "CellPlan", "TrialOutput", "CampaignSpec", "CampaignError", "CampaignStore", "plan_cells",
@@ -135,8 +136,27 @@ class CampaignSpec:
 
     @classmethod
     def from_json(cls, data: dict) -> "CampaignSpec":
+        """The spec a campaign stored (``spec.json``); ValueError naming the first field that
+        is not what a campaign writes (a file edited by hand)."""
+        if not isinstance(data, dict):
+            raise ValueError("the spec is not a mapping")
         known = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items() if k in cls.__dataclass_fields__}
-        return cls(**known)
+        spec = cls(**known)
+        number = (int, float)
+        checks = {
+            **{k: lambda v: all(isinstance(x, str) for x in v) for k in ("tasks", "robots", "objects", "placements")},
+            "seeds": lambda v: len(v) <= MAX_SEEDS and all(type(x) is int and x >= 0 for x in v),
+            "solver": lambda v: v in ("daqp", "osqp"),
+            "max_sim_time": lambda v: v is None or (isinstance(v, number) and 0 < v < math.inf),
+            "video": lambda v: isinstance(v, bool), "plot": lambda v: isinstance(v, bool),
+            "trial_timeout_s": lambda v: isinstance(v, number) and 0 < v < math.inf,
+        }
+        for name, ok in checks.items():
+            value = getattr(spec, name)
+            if (name in ("tasks", "robots", "objects", "placements", "seeds") and not isinstance(value, tuple)) \
+                    or not ok(value):
+                raise ValueError(f"its {name} is not what a campaign writes")
+        return spec
 
     def jobs(self, cells: Sequence[CellPlan]) -> list[Job]:
         return [Job(c.cell, seed, solver=self.solver, max_sim_time=self.max_sim_time, video=self.video, plot=self.plot)
@@ -387,11 +407,11 @@ class CampaignStore:
             if not spec_file.is_file():
                 raise CampaignError(f"--resume: {root} holds no campaign (no spec.json)")
             try:
-                data = json.loads(spec_file.read_text())
-                if data.get("format") != FORMAT:
-                    raise ValueError(f"format {data.get('format')!r}, not {FORMAT}")
+                data = read_document(spec_file)
+                if not isinstance(data, dict) or data.get("format") != FORMAT:
+                    raise ValueError(f"not a {FORMAT} file")
                 return CampaignSpec.from_json(data["spec"])
-            except (ValueError, KeyError, TypeError) as exc:
+            except (ValueError, KeyError, TypeError, AttributeError) as exc:
                 raise CampaignError(f"--resume: {spec_file} is not a campaign's spec: {exc}") from None
         if root.exists() and any(p.name != LOCK_NAME for p in root.iterdir()):
             if spec_file.is_file():
@@ -431,7 +451,7 @@ class CampaignStore:
     def campaign_id(self) -> Optional[str]:
         """The campaign's id (its episodes are recorded under it), None before it starts."""
         try:
-            return json.loads((self.root / "spec.json").read_text()).get("id")
+            return read_document(self.root / "spec.json").get("id")
         except (OSError, ValueError, AttributeError):
             return None
 
@@ -447,7 +467,7 @@ class CampaignStore:
         or cut short by hand: the trial is run again)."""
         f = self.trial_dir(job) / "trial.json"
         try:
-            data = json.loads(f.read_text())
+            data = read_document(f)
         except (OSError, ValueError):
             return None
         return data if isinstance(data, dict) and data.get("key") == job.key and data.get("outcome") in OUTCOMES \

@@ -15,10 +15,10 @@ are linked where they lie in the campaign's directory, relative to the page.  It
 from __future__ import annotations
 
 import html
-import json
 from pathlib import Path
 from typing import Optional
 
+from controller.documents import read_document
 from planner.campaign_report import cell_text, short_reason
 
 __all__ = ["html_report", "state_machine_svg", "trial_anchor"]
@@ -194,7 +194,7 @@ def _trial_section(r: dict, root: Path) -> str:
     program = None
     if (d / "program.json").is_file():
         try:
-            program = json.loads((d / "program.json").read_text())
+            program = read_document(d / "program.json")  # within the bounds of a program file
         except ValueError:
             program = None
     if program is not None and r.get("path"):

@@ -341,3 +341,24 @@ def test_the_time_left_counts_each_remaining_trial_by_its_cells_pace():
     progress.update(_record(slow, 0, "failure", False, wall_time_s=100.0))
     assert progress.time_left() == pytest.approx((3 * 1.0 + 2 * 100.0) / 2)
     assert "6/7" not in progress.stream.getvalue() and "2/7 trials" in progress.stream.getvalue()
+
+
+def test_resume_refuses_a_spec_that_is_no_campaigns_and_leaves_it_alone(tmp_path, capsys):
+    """A spec.json edited by hand, deeply nested, huge or of the wrong shape is bad input
+    (exit 2, named), not a traceback; nothing is written."""
+    out = tmp_path / "out"
+    out.mkdir()
+    spec = out / "spec.json"
+    good = {"format": "robohow-campaign-1", "spec": {"tasks": ["open_drawer"], "robots": ["panda"], "seeds": [0]}}
+    cases = [("[" * 100_000 + "]" * 100_000, "nested deeper than 64 levels"),
+             (" " * (5 * 2 ** 20), "larger than 4 MiB"),
+             ("[1, 2]", "not a robohow-campaign-1 file"),
+             (json.dumps(dict(good, spec=dict(good["spec"], seeds=["x"]))), "its seeds is not what a campaign writes"),
+             (json.dumps(dict(good, spec=dict(good["spec"], tasks="open_drawer"))), "its tasks is not"),
+             (json.dumps(dict(good, spec=dict(good["spec"], trial_timeout_s=-1))), "its trial_timeout_s is not")]
+    for text, message in cases:
+        spec.write_text(text)
+        capsys.readouterr()
+        assert main(["bench", "--out", str(out), "--resume"]) == 2, message
+        assert message in capsys.readouterr().err
+        assert spec.read_text() == text and sorted(p.name for p in out.iterdir()) == ["spec.json"]
