@@ -284,7 +284,7 @@ def scene_snapshot(robot: str, placement: str = "near") -> Snapshot:
 
     kb, reasoner = _knowledge()
     data = program_data(robot, placement)
-    platform = PlatformModel.from_kb(kb, robot)
+    platform = PlatformModel.from_kb(kb, robot).for_frames(program_from_data(data).frames())
     obj = reasoner.default_object(TASK)
     kind = kind_for(kb, obj)
     model = kind.model_from_kb(kb, obj)
@@ -420,9 +420,9 @@ def bench_kinematics(n: int, rng, repeats: int) -> dict:
     kb = _knowledge()[0]
     out = {}
     for robot in ("panda", "tiago", "pr2", "talos"):
-        platform = PlatformModel.from_kb(kb, robot)
-        kin = make_kinematics(platform, (0.0, 0.0, 0.0), 0.0)
         data = program_data(robot, check=False)
+        platform = PlatformModel.from_kb(kb, robot).for_frames(program_from_data(data).frames())
+        kin = make_kinematics(platform, (0.0, 0.0, 0.0), 0.0)
         frames = sorted({p["object_frame"] for p in data["primitives"].values()
                          if p["object_frame"].startswith("robot/")})
         names = kin.joint_names

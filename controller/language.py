@@ -431,6 +431,16 @@ class Program(_Strict):
     def primitive(self, ref: PrimitiveRef) -> Primitive:
         return self.primitives[ref] if isinstance(ref, str) else ref
 
+    def frames(self) -> set[str]:
+        """Every frame a primitive of the program is attached to (``robot/tool``, ...),
+        named ones and those written inline in an expression."""
+        out = {p.object_frame for p in self.primitives.values()}
+        for e in self.expressions.values():
+            for ref in (getattr(e, "p1", None), getattr(e, "p2", None)):
+                if ref is not None and not isinstance(ref, str):
+                    out.add(ref.object_frame)
+        return out
+
     def monitor_leaves(self, names: list[str]) -> list[str]:
         """The expression and external monitors that the monitors ``names`` read: composite
         monitors unfolded, recursively; in order of first appearance, each once."""

@@ -805,19 +805,22 @@ dedup_pairs([K-V|Ps], Seen, Out) :-
     dedup_pairs(Ps, [K-V|Seen], Rest).
 
 %!  template_part(+Template, -Part) is multi.
-%   The template itself and the templates it includes (rh:includesTemplate, one level).
+%   The template itself and the templates it includes (rh:includesTemplate, one level):
+%   their constraints, monitors, traced expressions, held objects and force tare are the
+%   template's (a two-handed variant is its one-handed template and the second hand's).
 template_part(Tpl, Tpl).
 template_part(Tpl, Part) :- triple(Tpl, rh:includesTemplate, Part).
 
 step_entries(Scene-Objects, NSteps, Repeat-First-MaxEntries, Indexed, step(I, TaskName, A),
              acc(E0, C0, M0, T0, S0), acc(E, C, M, [TaskName=TaskJ|T0], [StateName=StateJ|S0])) :-
     action_template(A, Tpl),
-    findall(X, ( template_part(Tpl, T), triple(T, rh:hasConstraint, X) ), Cs0), sorted_by_order(Cs0, Cs),
-    findall(X, triple(Tpl, rh:hasMonitor, X), Ms0), sorted_by_order(Ms0, Ms1),
+    % (each once: a part and the template may share one)
+    findall(X, ( template_part(Tpl, T), triple(T, rh:hasConstraint, X) ), Cs0), list_to_set(Cs0, Cs00), sorted_by_order(Cs00, Cs),
+    findall(X, ( template_part(Tpl, T), triple(T, rh:hasMonitor, X) ), Ms0), list_to_set(Ms0, Ms00), sorted_by_order(Ms00, Ms1),
     ( Repeat \== none, I =:= First -> append(Ms1, [Repeat], Ms) ; Ms = Ms1 ),
     maplist(constraint_entry, Cs, CEs, CExprs),
     maplist(monitor_entries(Scene), Ms, MELists, MExprLists),
-    findall(X, triple(Tpl, rh:tracesExpression, X), Traced),
+    findall(X, ( template_part(Tpl, T), triple(T, rh:tracesExpression, X) ), Traced0), list_to_set(Traced0, Traced),
     append([CExprs, Traced|MExprLists], StepExprs),
     append(E0, StepExprs, E),
     append(MELists, MEs),
@@ -833,10 +836,10 @@ step_entries(Scene-Objects, NSteps, Repeat-First-MaxEntries, Indexed, step(I, Ta
     (   triple(Tpl, rh:supportPhase, Ph), lang_name(Ph, PhN), PhN \== double
     ->  Support = [support=PhN] ; Support = [] ),
     % the force sensor's reading at the task's start is its zero (a held tool's weight)
-    ( lit(Tpl, rh:taresForceSensor, true) -> Tare = [tare_force= @(true)] ; Tare = [] ),
+    ( template_part(Tpl, TT), lit(TT, rh:taresForceSensor, true) -> Tare = [tare_force= @(true)] ; Tare = [] ),
     % the object whose feature plays the template's rh:holdsRole is in the hand: its frames
     % move with the tool
-    findall(HS, ( triple(Tpl, rh:holdsRole, HR), feature_playing(Objects, HR, HF), triple(HO, rh:hasFeature, HF),
+    findall(HS, ( template_part(Tpl, HT), triple(HT, rh:holdsRole, HR), feature_playing(Objects, HR, HF), triple(HO, rh:hasFeature, HF),
                   rdf(HO, rh:sceneName, HS0^^_), atom_string(HS, HS0) ), Held0),
     sort(Held0, Held),
     ( Held \== [] -> Holds = [holds=Held] ; Holds = [] ),

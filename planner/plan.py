@@ -202,6 +202,7 @@ def kb_plan(reasoner, task: str, *, obj: str, robot: str, placement: str, part: 
         program = program_from_data(data)
     except (ProgramError, KnowledgeBaseError) as exc:
         raise CommandError(f"{robot}'s safety constraints do not fit the program: {exc}") from None
+    platform = platform.for_frames(program.frames())  # a second arm only where the program uses it
     room = room_setting(kb, task, platform) if placement == "in_room" else None
     sources = perception_sources(kb, program, platform, model, obj)  # planner.source_kinds
     link = _part_link(kb, part)

@@ -435,4 +435,4 @@ def run_program(program: Program, cfg: RunConfig, *, progress: Optional[Callable
         program = program_from_data(data)
     except (PlatformModelError, UnbuildableObjectError, KnowledgeBaseError, ProgramError) as exc:
         raise RunError(str(exc)) from None
-    return simulate(program, platform, [model], cfg, kinds=[kind], progress=progress)
+    return simulate(program, platform.for_frames(program.frames()), [model], cfg, kinds=[kind], progress=progress)

@@ -125,7 +125,9 @@ class BulletRobot:
             # the hand: the sensor's child link and everything beyond it
             parents = {j: p.getJointInfo(self.id, j, physicsClientId=cid)[16]
                        for j in range(p.getNumJoints(self.id, physicsClientId=cid))}
-            hand = {self._ft_index}
+            # (and every other hand beyond its own hand joint: what both wrists' sensors
+            # measure together, a tool held in two hands)
+            hand = {self._ft_index} | {self.joint_index[g.hand_joint] for g in d.other_grippers if g.hand_joint}
             changed = True
             while changed:
                 changed = False
@@ -147,14 +149,14 @@ class BulletRobot:
                 p.changeDynamics(self.id, li, mass=1e-3, localInertiaDiagonal=[1e-7] * 3,
                                  physicsClientId=cid)
 
-        g = d.gripper
-        self._left_idx = [self.link_index[n] for n in g.left_links] if g else []
-        self._right_idx = [self.link_index[n] for n in g.right_links] if g else []
-        self._close_sign = (1.0 if g.closed_position > g.open_position else -1.0) if g else 1.0
-        self._gripper_masters = frozenset(g.joints) if g else frozenset()
-        self._squeezing = frozenset(g.squeezing_followers) if g else frozenset()
-        if g:
-            self.set_finger_friction(g.friction)
+        # the grippers by hand ('' robot/tool's, 'left_' a second hand's) and by master joint
+        self._pads = {g.hand: ([self.link_index[n] for n in g.left_links], [self.link_index[n] for n in g.right_links])
+                      for g in d.grippers}
+        self._gripper_of = {j: g for g in d.grippers for j in g.joints}
+        self._gripper_masters = frozenset(self._gripper_of)
+        self._squeezing = frozenset(j for g in d.grippers for j in g.squeezing_followers)
+        for g in d.grippers:
+            self.set_finger_friction(g.friction, hand=g.hand)
 
         for lname in d.collision_free_links:  # safety volumes: no contacts
             p.setCollisionFilterGroupMask(self.id, self.link_index[lname], 0, 0, physicsClientId=cid)
@@ -317,17 +319,18 @@ class BulletRobot:
 
     def _squeeze_target(self, name: str, v: float) -> float:
         """Target speed for a gripper master (see ``GripperModel.squeeze_speed``)."""
-        g = self.description.gripper
-        closing = v * self._close_sign
+        g = self._gripper_of[name]
+        sign = 1.0 if g.closed_position > g.open_position else -1.0
+        closing = v * sign
         if closing <= 0.0:
             return v
         qd = p.getJointState(self.id, self._idx(name), physicsClientId=self._cid)[1]
         if abs(qd) > 0.5 * abs(v):
             return v
-        for li in (*self._left_idx, *self._right_idx):
+        for li in (li for pads in self._pads[g.hand] for li in pads):
             for c in p.getContactPoints(bodyA=self.id, linkIndexA=li, physicsClientId=self._cid):
                 if c[2] != self.id and c[9] > 0.05:
-                    return self._close_sign * max(abs(v), g.squeeze_speed)
+                    return sign * max(abs(v), g.squeeze_speed)
         return v
 
     def hold_posture(self, names: Optional[Iterable[str]] = None,
@@ -378,9 +381,10 @@ class BulletRobot:
         P, R = self.link_pose(frame.parent_link)
         return P + R @ np.asarray(frame.xyz, float), R @ rpy_matrix(frame.rpy)
 
-    def gripper_width(self) -> float:
-        """Current ``finger_left``-``finger_right`` distance [m]."""
-        return float(np.linalg.norm(self.frame_pose("finger_left")[0] - self.frame_pose("finger_right")[0]))
+    def gripper_width(self, hand: str = "") -> float:
+        """Current ``finger_left``-``finger_right`` distance [m] (of the hand with that
+        frame prefix: ``left_`` for robot/left_tool's)."""
+        return float(np.linalg.norm(self.frame_pose(f"{hand}finger_left")[0] - self.frame_pose(f"{hand}finger_right")[0]))
 
     # ------------------------------------------------------------------ sensing
     def raw_wrench_world(self) -> np.ndarray:
@@ -415,7 +419,9 @@ class BulletRobot:
     def contact_wrench_world(self) -> np.ndarray:
         """Wrench ``(fx, fy, fz, tx, ty, tz)`` [N, Nm] that contacts with other bodies apply
         to the hand (the sensor's child link and every link beyond it), torque about the
-        sensor frame origin, in WORLD axes.
+        sensor frame origin, in WORLD axes.  On a robot with a second driven hand its
+        links count too: the reading is the sum of both wrists' sensors, as a tool held in
+        both hands is felt.
 
         This is what an ideal wrist force-torque sensor reads once the hand's own weight and
         inertia are compensated: no tare is needed, and a hand that rotates does not see
@@ -445,14 +451,17 @@ class BulletRobot:
         self._bias = self.raw_wrench_world()
         return self._bias.copy()
 
-    def finger_contacts(self, body_id: Optional[int] = None, link_index: Optional[int] = None) -> Dict[str, float]:
-        """Summed contact normal force [N] of each finger on ``body_id`` (optionally one
-        link), or on any body but the robot itself when ``body_id`` is None.
+    def finger_contacts(self, body_id: Optional[int] = None, link_index: Optional[int] = None,
+                        hand: str = "") -> Dict[str, float]:
+        """Summed contact normal force [N] of each finger of ``hand``'s gripper (its frame
+        prefix: '' for robot/tool's) on ``body_id`` (optionally one link), or on any body
+        but the robot itself when ``body_id`` is None.
 
         Uses the contact points of the last simulation step.
         """
         out = {}
-        for key, links in (("finger_left", self._left_idx), ("finger_right", self._right_idx)):
+        left, right = self._pads[hand]
+        for key, links in (("finger_left", left), ("finger_right", right)):
             total = 0.0
             for li in links:
                 kw = dict(bodyA=self.id, linkIndexA=li, physicsClientId=self._cid)
@@ -478,11 +487,12 @@ class BulletRobot:
         return float(sum(c[9] for c in p.getContactPoints(bodyA=self.id, bodyB=int(body_id),
                                                           physicsClientId=self._cid)))
 
-    def set_finger_friction(self, mu: float) -> None:
-        """Lateral friction coefficient of the finger links (PyBullet multiplies it with
-        the other body's coefficient); also sets the pads' contact stiffness and damping."""
-        g = self.description.gripper
-        for li in (*self._left_idx, *self._right_idx):
+    def set_finger_friction(self, mu: float, hand: str = "") -> None:
+        """Lateral friction coefficient of the finger links of ``hand``'s gripper (PyBullet
+        multiplies it with the other body's coefficient); also sets the pads' contact
+        stiffness and damping."""
+        g = next(g for g in self.description.grippers if g.hand == hand)
+        for li in (li for pads in self._pads[hand] for li in pads):
             p.changeDynamics(self.id, li, lateralFriction=float(mu), contactStiffness=g.pad_stiffness,
                              contactDamping=g.pad_damping, physicsClientId=self._cid)
 

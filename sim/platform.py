@@ -2,8 +2,8 @@
 
 :meth:`PlatformModel.from_kb` reads a platform's model (``ontology/platforms.ttl``, or a
 platform file added with ``robohow kb add``; VOCABULARY.md, "Platform models"): its URDF,
-the joints the controller drives (the chains of its arms, legs and torso and its gripper's
-master joint), the generic frames (``robot/tool``, ``robot/left_sole``, ...), the gripper,
+the joints the controller drives (the chains of its arms, legs and torso and its grippers'
+master joints), the generic frames (``robot/tool``, ``robot/left_sole``, ...), the grippers,
 the start posture, motor limits, the reach region and the control defaults.  Nothing about
 a particular robot is written in Python: a new robot is a knowledge-base file.
 
@@ -15,6 +15,11 @@ Conventions
 * ``tool``: origin at the centre of the grasp between the finger pads; z = approach
   direction; y = the axis the fingers close along (``finger_left`` on the +y side).
 * ``finger_left`` / ``finger_right``: centres of the inner pad surfaces.
+* A second hand (``rh:toolFrame`` of its gripper: ``robot/left_tool``) has the same frames
+  with its prefix (``left_tool``, ``left_finger_left``, ``left_finger_right``).  Its arm
+  is driven only by a program that names one of its frames
+  (:meth:`PlatformModel.for_frames`); otherwise it stays at its start posture, held by
+  position control, as an undriven joint is.
 * The base kind follows from the components: legs -> ``floating`` (pinocchio free-flyer,
   the robot stands on its feet in the physics); a mobile base -> ``planar`` (pinocchio
   planar root; a differential drive adds the no-lateral-motion constraint through its
@@ -25,7 +30,7 @@ from __future__ import annotations
 import importlib.util
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import MappingProxyType
 from typing import Mapping, Optional, Tuple
@@ -43,6 +48,9 @@ Vec3 = Tuple[float, float, float]
 #: QP box of the base variables [m/s, rad/s]: wide; the platform's safety template holds
 #: the real base velocity limits
 BASE_VELOCITY_BOX = {"planar": (1.0, 1.0, 2.0), "floating": (10.0,) * 6}
+
+#: the frames of a hand (a second hand's with its prefix: ``left_tool``, ...)
+HAND_FRAMES = ("tool", "hand", "lift", "finger_left", "finger_right")
 
 
 class PlatformModelError(ValueError):
@@ -134,6 +142,11 @@ class GripperModel:
     pad_damping: float = 100.0
     squeezing_followers: Tuple[str, ...] = ()
     hand_joint: Optional[str] = None
+    hand: str = ""  #: its frames' prefix: '' for robot/tool's gripper, 'left_' for robot/left_tool's
+
+    def frame(self, name: str) -> str:
+        """The alias of this gripper's frame ``name`` (``tool``, ``finger_left``, ...)."""
+        return f"{self.hand}{name}"
 
     def width_for_position(self, q: float) -> float:
         qs, ws = zip(*self.width_table)
@@ -168,7 +181,7 @@ class PlatformModel:
     mimic: Mapping[str, Tuple[str, float, float]]
     home: Mapping[str, float]
     frames: Mapping[str, FrameOffset]
-    gripper: Optional[GripperModel]
+    gripper: Optional[GripperModel]  # robot/tool's
     joint_force_limits: Mapping[str, float]
     joint_velocity_limits: Mapping[str, float]
     velocity_scale: float
@@ -188,6 +201,29 @@ class PlatformModel:
     # x, y: the work spot; z: the surface's height): a fixed base is mounted so, a base that
     # stands on the floor must find the surface at that height
     work_surface: Optional[Region] = None
+    # the grippers of the other hands (robot/left_tool's, ...) and the joints driven for each
+    # hand only (its arm and its gripper), by the hand's prefix
+    other_grippers: Tuple[GripperModel, ...] = ()
+    hand_joints: Mapping[str, Tuple[str, ...]] = field(default_factory=lambda: _ro({}))
+
+    @property
+    def grippers(self) -> Tuple[GripperModel, ...]:
+        """Every driven gripper, robot/tool's first."""
+        return ((self.gripper,) if self.gripper is not None else ()) + self.other_grippers
+
+    def for_frames(self, frames) -> "PlatformModel":
+        """This platform as a program that names the robot frames ``frames`` (``robot/...``)
+        drives it: the other hands that the program names no frame of are left out (their
+        arms and grippers are not driven; they keep their start posture)."""
+        names = {f[len("robot/"):] for f in frames if f.startswith("robot/")}
+        unused = {g.hand for g in self.other_grippers if not names & {g.frame(n) for n in HAND_FRAMES}}
+        if not unused:
+            return self
+        dropped = {j for h in unused for j in self.hand_joints.get(h, ())}
+        return replace(self, controlled_joints=tuple(j for j in self.controlled_joints if j not in dropped),
+                       mimic=_ro({j: m for j, m in self.mimic.items() if m[0] not in dropped}),
+                       other_grippers=tuple(g for g in self.other_grippers if g.hand not in unused),
+                       hand_joints=_ro({h: js for h, js in self.hand_joints.items() if h not in unused}))
 
     def physics_rate_for(self, support: str) -> float:
         """The physics rate [Hz] while the robot stands on ``support`` (a task's field:
@@ -324,33 +360,39 @@ class _PlatformReader(ModelReader):
         except UrdfError as exc:
             self.fail(str(exc))
 
-        grippers = [c for c in components if self.is_a(c, "Gripper") and self.text(c, "masterJoint")]
-        if len(grippers) > 1:
-            self.fail("more than one gripper has rh:masterJoint; the simulation drives one")
-        gripper = self.gripper(grippers[0], urdf) if grippers else None
+        # the grippers (robot/tool's first), each with its master joint and mimic followers
+        frames = self.frames(urdf)
+        components_of = sorted(((self.gripper(c, urdf, frames), c) for c in components
+                                if self.is_a(c, "Gripper") and self.text(c, "masterJoint")), key=lambda gc: gc[0].hand != "")
+        grippers = [g_model for g_model, _ in components_of]
+        hands = [g_model.hand for g_model in grippers]
+        if len(set(hands)) != len(hands):
+            self.fail("two grippers serve the same tool frame (rh:toolFrame): the simulation drives one per hand")
+        if grippers and hands[0] != "":
+            self.fail("no gripper serves robot/tool (a gripper without rh:toolFrame does)")
         mimic: dict[str, tuple[str, float, float]] = {}
-        if gripper is not None:
-            driven += list(gripper.joints)
-            text = self.text(grippers[0], "mimicJoints") or ""
+        for g_model, c in components_of:
+            driven += list(g_model.joints)
             try:
-                for j, mult, off in parse_pairs(text, f"rh:{self.local(grippers[0])} rh:mimicJoints", 3):
+                for j, mult, off in parse_pairs(self.text(c, "mimicJoints") or "", f"rh:{self.local(c)} rh:mimicJoints", 3):
                     urdf.joint(j)
-                    mimic[j] = (gripper.joints[0], mult, off)
+                    mimic[j] = (g_model.joints[0], mult, off)
             except (ValueError, UrdfError) as exc:
                 self.fail(str(exc))
+        gripper = grippers[0] if grippers else None
+        hand_joints = {g_model.hand: self.hand_joints(g_model, driven, frames, urdf) for g_model in grippers[1:]}
         if len(set(driven)) != len(driven):
             self.fail("a joint is driven by two components")
         controlled = tuple(driven)  # components by name, each chain root to tip, the gripper last
 
         home = self.pairs(iri, "homePosture", urdf)
         forces = self.pairs(iri, "jointForceLimits", urdf)
-        if gripper is not None:  # the finger motor's force, unless the limits say otherwise
-            forces.setdefault(gripper.joints[0], gripper.force)
+        for g_model in grippers:  # the finger motor's force, unless the limits say otherwise
+            forces.setdefault(g_model.joints[0], g_model.force)
         free = tuple((self.text(iri, "collisionFreeLinks") or "").split())
         for link in free:
             if not urdf.has_link(link):
                 self.fail(f"rh:collisionFreeLinks: the URDF has no link {link!r}")
-        frames = self.frames(urdf)
         frames.setdefault("base", FrameOffset(base_link))
         reach = None
         region = g.value(iri, RH.reachRegion)
@@ -394,7 +436,8 @@ class _PlatformReader(ModelReader):
             velocity_scale=self.number(iri, "velocityScale", 0.5), reach=reach,
             control_defaults=_ro(defaults), joint_drive=drive, feet=tuple(feet), drive_force=drive_force,
             erd_robots=robots, collision_free_links=free, camera=camera, physics_rate=rate,
-            single_support_physics_rate=single, work_surface=work_surface)
+            single_support_physics_rate=single, work_surface=work_surface, other_grippers=tuple(grippers[1:]),
+            hand_joints=_ro(hand_joints))
 
     def pairs(self, node, prop: str, urdf: Urdf) -> dict[str, float]:
         text = self.text(node, prop) or ""
@@ -466,16 +509,28 @@ class _PlatformReader(ModelReader):
                                joint.parent if joint is not None else link))
         return out
 
-    def gripper(self, c, urdf: Urdf) -> GripperModel:
+    def gripper(self, c, urdf: Urdf, frames: Mapping[str, FrameOffset]) -> GripperModel:
         n, t = self.number, self.text
         master = t(c, "masterJoint", required=True)
+        hand = ""
+        tool = self.g.value(c, self.RH.toolFrame)
+        if tool is not None:  # a second hand's: its frames are robot/<hand>tool, <hand>finger_left, ...
+            role = self.g.value(tool, self.RH.aliasOf)
+            lang = str(self.g.value(role, self.RH.languageName) or "") if role is not None else ""
+            if tool not in set(self.g.objects(self.iri, self.RH.hasFrame)) or not lang.endswith("tool"):
+                self.fail(f"rh:{self.local(c)} rh:toolFrame rh:{self.local(tool)} is not one of the platform's "
+                          "frames aliasing a robot/<hand>tool")
+            hand = lang[len("robot/"):-len("tool")]
+        for name in ("tool", "finger_left", "finger_right"):
+            if hand and f"{hand}{name}" not in frames:
+                self.fail(f"rh:{self.local(c)} serves robot/{hand}tool but the platform has no robot/{hand}{name} frame")
         try:
             if not urdf.joint(master).movable:
                 self.fail(f"gripper master joint {master} is not movable")
             table = tuple(parse_numbers(t(c, "openingTable") or "", "rh:openingTable"))
-            hand = t(c, "handJoint")
-            if hand is not None:
-                urdf.joint(hand)
+            hand_joint = t(c, "handJoint")
+            if hand_joint is not None:
+                urdf.joint(hand_joint)
             left = tuple((t(c, "leftPadLinks", required=True)).split())
             right = tuple((t(c, "rightPadLinks", required=True)).split())
             for link in left + right:
@@ -493,4 +548,16 @@ class _PlatformReader(ModelReader):
             close_speed=n(c, "closeSpeed"), squeeze_speed=n(c, "squeezeSpeed", n(c, "closeSpeed")),
             left_links=left, right_links=right, width_table=table,
             pad_stiffness=n(c, "padStiffness", 5000.0), pad_damping=n(c, "padDamping", 100.0),
-            squeezing_followers=tuple((t(c, "squeezingFollowers") or "").split()), hand_joint=hand)
+            squeezing_followers=tuple((t(c, "squeezingFollowers") or "").split()), hand_joint=hand_joint, hand=hand)
+
+    def hand_joints(self, gripper: GripperModel, driven, frames: Mapping[str, FrameOffset], urdf: Urdf) -> tuple:
+        """The driven joints that move the hand of ``gripper`` only: its gripper's and those
+        between its tool and the first link another frame also hangs from (TALOS' left arm,
+        not its torso)."""
+        def above(link: str) -> set:
+            return set(urdf.chain(urdf.root_link, link))
+
+        own = above(frames[gripper.frame("tool")].parent_link)
+        mine = {gripper.frame(n) for n in HAND_FRAMES}
+        shared = set().union(*(above(f.parent_link) for a, f in frames.items() if a not in mine))
+        return tuple(j for j in driven if j in gripper.joints or (j in own and j not in shared))

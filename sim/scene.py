@@ -233,7 +233,8 @@ class Scene:
 
     def robot_signals(self) -> Dict[str, float]:
         """``robot/grip_force``: the smaller of the two finger pads' normal forces on anything
-        but the robot (pad pressure sensing: positive only when both fingers press);
+        but the robot (pad pressure sensing: positive only when both fingers press), and
+        ``robot/left_grip_force`` for a second driven hand's gripper;
         ``robot/base_tilt``: the angle of the base's z axis from the vertical [rad];
         ``robot/base_height``: the base origin's height [m];
         ``robot/<sole>_force`` for every sole frame with a footprint (``robot/left_sole_force``):
@@ -247,9 +248,9 @@ class Scene:
         for alias, frame in d.frames.items():
             if frame.parent_link in foot_links:
                 out[f"robot/{alias}_force"] = r.link_contact_force(frame.parent_link)
-        if r.description.gripper is not None:
-            pads = r.finger_contacts(None)
-            out["robot/grip_force"] = min(pads["finger_left"], pads["finger_right"])
+        for g in d.grippers:  # a second hand's: robot/left_grip_force
+            pads = r.finger_contacts(None, hand=g.hand)
+            out[f"robot/{g.hand}grip_force"] = min(pads["finger_left"], pads["finger_right"])
         return out
 
     def render(self, width: int = 320, height: int = 240) -> np.ndarray:

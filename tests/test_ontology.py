@@ -361,9 +361,9 @@ def _reference_program(kb, task: str, obj: str) -> dict:
                                       "max_acceleration": _lit(g.value(traj, RH.maxAcceleration))}
             prog["constraints"][name] = spec
             levels[str(g.value(g.value(c, RH.level), RH.languageName))].append(name)
-        for e in g.objects(tpl, RH.tracesExpression):
+        for e in dict.fromkeys(e for part in parts for e in g.objects(part, RH.tracesExpression)):
             add_expression(e)
-        monitors = sorted(g.objects(tpl, RH.hasMonitor), key=order)
+        monitors = sorted({m for part in parts for m in g.objects(part, RH.hasMonitor)}, key=order)
         if repeat is not None and i == 0:
             monitors.append(repeat)
         nxt = f"S.{i + 2}" if i + 1 < len(steps) else ("S.1" if repeat is not None else "success")

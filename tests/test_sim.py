@@ -175,14 +175,17 @@ def test_tool_frame_convention(world, models, name):
 def test_mimic_followers_track_master(world, models, name):
     d = models[name]
     r = BulletRobot(world, d)
-    g = d.gripper
-    m, closing = g.joints[0], float(np.sign(g.closed_position - g.open_position))
+    masters = [g.joints[0] for g in d.grippers]  # every hand's gripper (TALOS' two)
+    closing = {g.joints[0]: float(np.sign(g.closed_position - g.open_position)) for g in d.grippers}
     for _ in range(60):
-        r.command_velocities([m], [closing * g.close_speed])
+        r.command_velocities(masters, [closing[m] * g.close_speed for m, g in zip(masters, d.grippers)])
         world.step(2)
-    qm = r.joint_positions([m])[0]
-    assert closing * (qm - g.open_position) > 0.2 * abs(g.open_position - g.closed_position)
+    for m, g in zip(masters, d.grippers):
+        qm = r.joint_positions([m])[0]
+        assert closing[m] * (qm - g.open_position) > 0.2 * abs(g.open_position - g.closed_position), m
+        assert r.gripper_width(g.hand) == pytest.approx(g.width_for_position(qm), abs=3e-3), m
     for j, (master, mult, off) in d.mimic.items():
+        qm = r.joint_positions([master])[0]
         assert r.joint_positions([j])[0] == pytest.approx(mult * qm + off, abs=0.01), j
 
 
