@@ -7,7 +7,9 @@ models in the knowledge base:
 * the support the dough ``rh:restsOn`` (a table, an articulated object fixed in place, its
   root at its top) stands on the floor; the dough lies on its ``rh:WorkSpot``;
 * the tools (the task's other objects, free bodies: the rolling pin) lie on the support's
-  ``rh:ToolSpot`` (a line: where, and which way the tool's axis points), shifted by up to
+  ``rh:ToolSpot`` (a line: where, and which way the tool's axis points), or on its
+  ``rh:TwoHandedToolSpot`` where it has one and the robot's program drives a second hand
+  (the pin taken by both handles lies across in front of the dough), shifted by up to
   ``TOOL_SHIFT`` and turned by up to ``TOOL_YAW``, drawn from the seed;
 * the robot faces +x from the origin with the work spot at a seed-drawn point of its
   ``rh:workSurfaceRegion`` (x, y in its base frame); a fixed base is mounted so that the
@@ -183,7 +185,8 @@ class DoughKind:
         objects: Dict[str, object] = {table.scene_name: table_kind.build(world, table, table_position, 0.0)}
         body = DoughBody(world, dough, dough.start(dough_yaw), centre)
         objects[dough.scene_name] = body
-        tool_spot = table.feature("ToolSpot")
+        # where a tool lies depends on how many hands will take it
+        tool_spot = (platform.other_grippers and table.feature("TwoHandedToolSpot")) or table.feature("ToolSpot")
         for model, kind in tools:
             if tool_spot is None:
                 raise PlacementError(f"{table.name} has no rh:ToolSpot feature to lay {model.name} on")

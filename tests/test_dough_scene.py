@@ -88,6 +88,36 @@ def test_the_scene_puts_the_dough_on_its_table_and_the_pin_beside_it(plan):
         world.close()
 
 
+def test_talos_takes_the_pin_by_both_handles_from_across_the_table(reasoner, plan):
+    """A robot with robot/left_tool gets the two-handed templates (rh:replacesTemplate): both
+    hands on the handles, the left one kept where it took the pin relative to the right one;
+    its scene lays the pin on the table's TwoHandedToolSpot, across in front of the dough.
+    The panda's program names no second hand and its pin lies beside the dough."""
+    from planner.plan import kb_plan
+    from sim.dough_scene import TOOL_SHIFT, TOOL_YAW
+
+    f = reasoner.feasibility("roll_dough", robot="talos", obj="dough", placement="near", part=None)
+    talos = kb_plan(reasoner, "roll_dough", obj="dough", robot="talos", placement="near", part=None, feasibility=f)
+    assert {"robot/left_tool", "robot/left_finger_left", "robot/left_finger_right"} <= talos.program.frames()
+    assert [g.hand for g in talos.platform.grippers] == ["", "left_"]
+    roll = talos.program.tasks["roll_out"]
+    assert roll.holds == ["rolling_pin"] and "left_pin_lost" in roll.monitors
+    assert {"press_down", "keep_left_along_tool_x", "keep_left_y_vs_tool_z", "close_left_gripper"} <= set(roll.primary)
+    assert "both_closed" in talos.program.tasks["grasp"].monitors
+    assert not any(fr.startswith("robot/left_") for fr in plan.program.frames())
+    assert plan.platform.other_grippers == ()
+    world, scene = _scene(talos, seed=1)
+    try:
+        table, pin = scene.objects["table"], scene.objects["rolling_pin"]
+        P, R = pin.link_pose("body")
+        spot = table.link_pose("top")[0] + np.array([-0.33, 0.0, 0.0])
+        assert np.all(np.abs(P[:2] - spot[:2]) <= TOOL_SHIFT + 1e-6)
+        across = math.atan2(R[1, 0], R[0, 0])  # its axis along the table's y: the left handle on the left
+        assert abs(across - math.pi / 2) <= TOOL_YAW + 1e-6
+    finally:
+        world.close()
+
+
 def test_a_pin_pressed_into_the_dough_rolls_the_model_and_is_pushed_back(plan):
     import pybullet as p
 
@@ -257,6 +287,23 @@ def test_panda_rolls_a_dough_round(tmp_path, obj):
     assert s["success"] and s["world"]["met"]
     assert 1 <= len(s["rolls"]) <= 5
     assert all(abs(x["measured"]["circularity"] - x["true"]["circularity"]) < 0.03 for x in s["rolls"])
+
+
+@pytest.mark.sweep
+def test_talos_rolls_the_dough_round_with_both_hands(tmp_path):
+    """robohow run roll_dough --robot talos --seed 5: standing free, both hands on the
+    handles, the dough rolled until the camera says round, judged by the model (3/10 seeds
+    succeed: README, "The dough scenario")."""
+    env = {"ROBOHOW_KB": str(tmp_path / "kb"), "PATH": "/usr/bin:/bin"}
+    (tmp_path / "kb").mkdir()
+    out = tmp_path / "run"
+    r = subprocess.run([sys.executable, "-m", "planner.cli", "run", "roll_dough", "--robot", "talos", "--seed", "5",
+                        "--out", str(out)], cwd=REPO, env=env, capture_output=True, text=True, timeout=1200)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    s = json.loads((out / "summary.json").read_text())
+    assert s["success"] and s["world"]["met"] and 1 <= len(s["rolls"]) <= 5
+    program = json.loads((out / "program.json").read_text())
+    assert "keep_left_along_tool_x" in program["tasks"]["roll_out"]["primary"]  # the left hand holds on
 
 
 def test_a_runs_summary_gets_its_object_kinds_report_and_no_other():
