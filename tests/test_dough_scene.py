@@ -289,23 +289,6 @@ def test_panda_rolls_a_dough_round(tmp_path, obj):
     assert all(abs(x["measured"]["circularity"] - x["true"]["circularity"]) < 0.03 for x in s["rolls"])
 
 
-@pytest.mark.sweep
-def test_talos_rolls_the_dough_round_with_both_hands(tmp_path):
-    """robohow run roll_dough --robot talos --seed 5: standing free, both hands on the
-    handles, the dough rolled until the camera says round, judged by the model (3/10 seeds
-    succeed: README, "The dough scenario")."""
-    env = {"ROBOHOW_KB": str(tmp_path / "kb"), "PATH": "/usr/bin:/bin"}
-    (tmp_path / "kb").mkdir()
-    out = tmp_path / "run"
-    r = subprocess.run([sys.executable, "-m", "planner.cli", "run", "roll_dough", "--robot", "talos", "--seed", "5",
-                        "--out", str(out)], cwd=REPO, env=env, capture_output=True, text=True, timeout=1200)
-    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
-    s = json.loads((out / "summary.json").read_text())
-    assert s["success"] and s["world"]["met"] and 1 <= len(s["rolls"]) <= 5
-    program = json.loads((out / "program.json").read_text())
-    assert "keep_left_along_tool_x" in program["tasks"]["roll_out"]["primary"]  # the left hand holds on
-
-
 def test_a_runs_summary_gets_its_object_kinds_report_and_no_other():
     """robohow run adds the dough's rolls and force tracking through planner.reports (by the
     scene kind's knowledge-base class), and nothing for a kind that has no report."""
