@@ -121,6 +121,8 @@ def test_talos_takes_the_pin_by_both_handles_from_across_the_table(reasoner, pla
 def test_a_pin_pressed_into_the_dough_rolls_the_model_and_is_pushed_back(plan):
     import pybullet as p
 
+    from sim.bullet_robot import _set_base_link_pose
+
     world, scene = _scene(plan)
     try:
         dough, pin = scene.objects["dough"], scene.objects["rolling_pin"]
@@ -130,15 +132,15 @@ def test_a_pin_pressed_into_the_dough_rolls_the_model_and_is_pushed_back(plan):
         cid = world.client
         p.changeDynamics(pin.id, -1, mass=0.0, physicsClientId=cid)  # held still: a hand would
         z = c[2] + 0.03 + 0.012  # its bottom 12 mm over the table, in the 20 mm dough
-        p.resetBasePositionAndOrientation(pin.id, [c[0], c[1], z], orn, physicsClientId=cid)
+        _set_base_link_pose(pin.id, [c[0], c[1], z], orn, cid)  # by its axis, not its centre of mass
         world.step(2)
         assert dough.force > 5.0  # the dough pushes back where the pin sinks in
         for k in range(1, 40):  # moved along x, 2 mm a step
-            p.resetBasePositionAndOrientation(pin.id, [c[0] + 0.002 * k, c[1], z], orn, physicsClientId=cid)
+            _set_base_link_pose(pin.id, [c[0] + 0.002 * k, c[1], z], orn, cid)
             world.step(1)
         assert dough.rolls and dough.rolls[-1].displaced_m3 > 1e-6
         assert abs(dough.dough.volume - v0) <= 1e-12 * v0
-        p.resetBasePositionAndOrientation(pin.id, [c[0], c[1], z + 0.1], orn, physicsClientId=cid)
+        _set_base_link_pose(pin.id, [c[0], c[1], z + 0.1], orn, cid)
         world.step(1)
         assert dough.force == 0.0 and math.isfinite(dough.rolls[-1].t_end)  # lifted off: the roll is over
         assert scene.object_values()["dough/rolls"] == 1.0
