@@ -17,9 +17,13 @@ the way).  A program waits on ``clear_views`` for a fresh measurement before it 
 
 The frame ``<dough>/shape`` is the last measurement's: origin at the ellipse's centre on
 the table, x along the minor axis (where the next roll goes), y along the major axis
-(:func:`sim.dough_scene.shape_frame`).  It changes only on a clear view, so while the robot
-rolls it stays where the last look put it: the roll direction of a round is the one measured
-before it.  Before the first measurement the frame is unknown (NaN).
+(:func:`sim.dough_scene.shape_frame`).  It changes only on a clear view, and a program reads
+it as it was when a state started (``frames_per_state``: ``planner.sensing``): a state that
+rolls, lifts or goes back keeps one frame even when the camera gets a clear view in the
+middle of it.  (It did: TALOS' two hands, back near its body after a roll, left the dough
+clear, the frame turned with the new outline, and the pin, kept where it was along the old
+roll line, lurched 5 cm in a tenth of a second.)  Before the first measurement the frame is
+unknown (NaN).
 
 Every image is logged with the truth's outline beside it (for the record only).
 """
@@ -75,6 +79,8 @@ class DoughVisionSource:
     ``render()`` gives the image and the mask of the pixels the robot covers; ``truth()``
     the model's outline (``major``, ``minor``, ``circularity``; for the record only);
     ``table_height`` [m] the top; ``volume`` [m³] the dough's (known: it does not change)."""
+
+    frames_per_state = True  # dough/shape: read as a state starts (module docstring)
 
     def __init__(self, obj: str, intrinsics: CameraIntrinsics, camera_pose: Pose,
                  render: Callable[[], Tuple[np.ndarray, np.ndarray]], *, table_height: float, volume: float,

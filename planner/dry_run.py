@@ -374,6 +374,7 @@ class _Loop:
         if why:
             outcomes.append(StateOutcome(state, task_name, NOT_CHECKED, start_s=t, note=why))
             return None
+        self.sensing.start_state()
         self.controller.start_task(task_name, t)
         return _StateWatch(self, state, t)
 

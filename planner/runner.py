@@ -238,6 +238,7 @@ def run_loop(program: Program, platform, scene, sensing: Sensing, recorders: Seq
     step_times: list[float] = []
     t = 0.0
     controller.new_step(np.zeros(kin.n))
+    sensing.start_state()
     controller.start_task(machine.task, t)
     physics_per_control = physics_steps(machine.task)
     for rec in recorders:
@@ -263,6 +264,7 @@ def run_loop(program: Program, platform, scene, sensing: Sensing, recorders: Seq
             if tr is not None:
                 say(f"[{t:6.2f}s] {tr.source} -> {tr.target} on '{tr.event}'")
                 if not machine.finished:
+                    sensing.start_state()
                     controller.start_task(machine.task, t)
                     physics_per_control = physics_steps(machine.task)
                     external["state_time"] = 0.0

@@ -10,7 +10,12 @@ an object's root link).  The run loop knows sources only through :class:`Source`
   another; it plugs in with no change to the run loop;
 * a source may also publish named frames that are no object's link (:meth:`Source.frames`):
   :class:`NearestObstacles` gives ``obstacles/nearest_1`` ... from the scene's map of walls
-  and furniture, the planes a mobile base keeps clear of.
+  and furniture, the planes a mobile base keeps clear of.  Those follow the robot at every
+  step; a source whose frames are a measurement a state acts on (the dough's ``dough/shape``,
+  fitted to the camera's last clear view) says ``frames_per_state = True``, and the program
+  reads them as they were when the state started (:meth:`Sensing.start_state`): a state's
+  motions and its ``"current"`` targets are in one frame, which a new image in the middle of
+  the state does not move.
 
 :class:`Sensing` merges them, later sources over earlier ones.  A program's frame
 ``<object>/<link>`` is then the link as the robot believes it: the true pose of the link
@@ -51,7 +56,8 @@ class Source(Protocol):
         for an object it tracks but has not found yet (the robot does not know where it is)."""
 
     # optional: def frames(self) -> Mapping[str, Pose]: named frames that are no object's
-    # link (static: zero velocity), e.g. obstacles/nearest_1
+    # link (static: zero velocity), e.g. obstacles/nearest_1; and frames_per_state = True
+    # when the program reads them only as a state starts (module docstring)
 
 
 class SceneTruth:
@@ -194,6 +200,7 @@ class Sensing:
         self._values: dict = {}
         self._estimates: dict = {}
         self._frames: dict = {}
+        self._held: dict = {}  # the frames_per_state sources' frames as the state started
 
     def update(self, t: float) -> None:
         values: dict = {}
@@ -206,6 +213,12 @@ class Sensing:
             if hasattr(source, "frames"):
                 frames.update(source.frames())
         self._values, self._estimates, self._frames = values, estimates, frames
+
+    def start_state(self) -> None:
+        """A state starts: hold the frames of the ``frames_per_state`` sources as they are
+        now until the next state starts (module docstring)."""
+        self._held = {name: pose for source in self.sources if getattr(source, "frames_per_state", False)
+                      for name, pose in source.frames().items()}
 
     @property
     def values(self) -> Mapping[str, float]:
@@ -223,7 +236,7 @@ class Sensing:
     def frame(self, name: str) -> LinkState:
         """``<object>/<link>`` as the robot believes it, or a frame a source publishes
         (module docstring)."""
-        published = self._frames.get(name)
+        published = self._held[name] if name in self._held else self._frames.get(name)
         if published is not None:
             return published[0], published[1], _ZERO3, _ZERO3
         P, R, v, w = self._link_state(name)

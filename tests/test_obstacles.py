@@ -65,6 +65,43 @@ def test_sensing_gives_published_frames_at_rest_and_other_frames_from_the_scene(
         sensing.frame("chest/handle")
 
 
+class _MovingShape:
+    """A source whose one frame moves on every update, held per state or not."""
+    name = "shape"
+
+    def __init__(self, per_state: bool):
+        self.frames_per_state = per_state
+        self.x = 0.0
+
+    def update(self, t):
+        self.x = t
+
+    def values(self):
+        return {}
+
+    def object_poses(self):
+        return {}
+
+    def frames(self):
+        return {"dough/shape": (np.array([self.x, 0.0, 0.0]), np.eye(3))}
+
+
+@pytest.mark.parametrize("per_state", [True, False])
+def test_a_frame_held_per_state_moves_only_when_a_state_starts(per_state):
+    """frames_per_state: the frame as the state started, whatever the source measures since;
+    the obstacles' frames (no flag) follow every update."""
+    src = _MovingShape(per_state)
+    obstacles = NearestObstacles([_face(1.0, 0.0, -1.0, 0.0)], lambda: np.zeros((1, 2)), count=1, reach=2.0)
+    sensing = Sensing([src, obstacles], lambda name: (_ for _ in ()).throw(KeyError(name)), lambda obj: None)
+    sensing.update(0.5)
+    sensing.start_state()
+    sensing.update(1.5)
+    assert sensing.frame("dough/shape")[0][0] == pytest.approx(0.5 if per_state else 1.5)
+    assert sensing.frame("obstacles/nearest_1")[0][:2] == pytest.approx([1.0, 0.0])
+    sensing.start_state()  # the next state reads the latest
+    assert sensing.frame("dough/shape")[0][0] == pytest.approx(1.5)
+
+
 def test_the_base_stops_short_of_a_wall_it_is_sent_through(tmp_path, capsys):
     """go_before toward a point 4 m out of the printer's handle (beyond the office's far
     wall on this seed): the keep-clear constraints stop the pr2's base with its corners
