@@ -9,8 +9,10 @@ a temporary directory) as ``<robot>_s<seed>/``; ``--collect DIR`` reads such dir
 instead of running.
 
 Reported per robot: the success rate by the world's verdict (circularity, thickness band,
-volume), the failures' last state and event; the rolls needed (rounds of the program,
-p50 / max over the successes); the final circularity by the model (p50 / min); the press
+volume), the failures' last state and event; the rounds needed (the program's looks, each
+after rolling out and back, p50 / max over the successes) and the rolls (``summary.json``'s
+records: the strokes between two clear views of the camera, which may see the dough between
+the two strokes of a round); the final circularity by the model (p50 / min); the press
 force's tracking error while rolling on the dough (RMS [N] and over the set-point, p50 /
 max: ``planner.dough_report``, recomputed from each run's trace); the volume drift (max);
 the camera's largest axis error against the model's outline (p50 / max [mm]); the
@@ -53,9 +55,9 @@ def trial_record(run_dir: Path) -> dict:
     tracking = _tracking(run_dir).get("press_down", {}) if (run_dir / "trace.csv").is_file() else {}
     rolls = s.get("rolls") or []
     rec.update(success=bool(s["success"]), robot_success=bool(s["robot_success"]),
-               # the rounds: looks after rolling (a run made before summary.json had "rolls": its "seen" events)
-               rolls=(sum(1 for r in rolls if r.get("measured")) or len(rolls)) if rolls
-               else sum(1 for t in s["transitions"] if t["event"] == "seen") or None,
+               # the rounds: the looks after rolling; the rolls: summary.json's records
+               rounds=sum(1 for t in s["transitions"] if t["event"] == "seen") or None,
+               rolls=(sum(1 for r in rolls if r.get("measured")) or len(rolls)) if rolls else None,
                final_circularity=dough.get("final", {}).get("circularity"),
                final_thickness_mm=round(1e3 * dough["final"]["mean_thickness_m"], 2) if dough.get("final") else None,
                volume_drift=dough.get("volume_drift"), model_error=dough.get("model_error"),
@@ -83,6 +85,7 @@ def aggregate(records: list[dict]) -> dict:
         out[robot] = {
             "trials": len(rs), "successes": len(ok),
             "failures": {f"seed {r['seed']}": r.get("failure") for r in rs if not r["success"]},
+            "rounds": {"p50": _p50([r.get("rounds") for r in ok]), "max": max((r["rounds"] for r in ok if r.get("rounds")), default=None)},
             "rolls": {"p50": _p50([r.get("rolls") for r in ok]), "max": max((r["rolls"] for r in ok if r.get("rolls")), default=None)},
             "final_circularity": {"p50": _p50([r.get("final_circularity") for r in ok]),
                                   "min": min((r["final_circularity"] for r in ok if r.get("final_circularity")), default=None)},
@@ -109,7 +112,7 @@ def main(argv=None) -> int:
     return sweep_main(argv, name="dough_runs", task="roll_dough", doc=__doc__, default_robots=["panda"],
                       trial_record=trial_record, aggregate=aggregate,
                       line=lambda robot, e: f"{robot}: {e['successes']}/{e['trials']} succeeded; "
-                                            f"rolls p50 {e['rolls']['p50']}")
+                                            f"rounds p50 {e['rounds']['p50']}, rolls p50 {e['rolls']['p50']}")
 
 
 if __name__ == "__main__":

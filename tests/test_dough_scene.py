@@ -271,10 +271,12 @@ def test_the_force_tracking_counts_the_steps_on_the_dough_and_those_where_it_is_
 
 
 @pytest.mark.sweep
-@pytest.mark.parametrize("obj", ["dough", "small_dough"])
-def test_panda_rolls_a_dough_round(tmp_path, obj):
-    """robohow run roll_dough --robot panda --seed 1: the pin picked up, the dough rolled until
-    the camera says it is round, judged by the model (and the second dough, added with kb add)."""
+@pytest.mark.parametrize("robot, obj", [("panda", "dough"), ("panda", "small_dough"), ("talos", "dough")])
+def test_a_robot_rolls_a_dough_round(tmp_path, robot, obj):
+    """robohow run roll_dough --robot R --seed 1: the pin picked up (by TALOS in both hands),
+    the dough rolled until the camera says it is round, judged by the model (and the second
+    dough, added with kb add).  TALOS' outcomes are sensitive to round-off (the README); seed 1
+    succeeds with and without this machine's OPENBLAS_CORETYPE, and this runs without it."""
     env = {"ROBOHOW_KB": str(tmp_path / "kb"), "PATH": "/usr/bin:/bin"}
     (tmp_path / "kb").mkdir()
     py = [sys.executable, "-m", "planner.cli"]
@@ -282,7 +284,7 @@ def test_panda_rolls_a_dough_round(tmp_path, obj):
         subprocess.run(py + ["kb", "add", str(REPO / "examples" / "small_dough.ttl")], cwd=REPO, env=env, check=True,
                        capture_output=True)
     out = tmp_path / "run"
-    r = subprocess.run(py + ["run", "roll_dough", "--object", obj, "--robot", "panda", "--seed", "1", "--out", str(out)],
+    r = subprocess.run(py + ["run", "roll_dough", "--object", obj, "--robot", robot, "--seed", "1", "--out", str(out)],
                        cwd=REPO, env=env, capture_output=True, text=True, timeout=1200)
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
     s = json.loads((out / "summary.json").read_text())
