@@ -92,7 +92,11 @@ def test_a_frame_held_per_state_moves_only_when_a_state_starts(per_state):
     the obstacles' frames (no flag) follow every update."""
     src = _MovingShape(per_state)
     obstacles = NearestObstacles([_face(1.0, 0.0, -1.0, 0.0)], lambda: np.zeros((1, 2)), count=1, reach=2.0)
-    sensing = Sensing([src, obstacles], lambda name: (_ for _ in ()).throw(KeyError(name)), lambda obj: None)
+
+    def link_state(name):
+        raise KeyError(name)
+
+    sensing = Sensing([src, obstacles], link_state, lambda obj: None)
     sensing.update(0.5)
     sensing.start_state()
     sensing.update(1.5)
