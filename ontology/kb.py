@@ -232,9 +232,10 @@ class _UnnamedFile:
         self._file.close()
 
 
-def _die_with_parent(parent: int) -> Callable[[], None]:
+def _die_with_parent(parent: int, signal_mask=None) -> Callable[[], None]:
     """A ``preexec_fn`` that makes the child get SIGKILL when ``parent`` dies
-    (``prctl(PR_SET_PDEATHSIG)``, Linux), checking that the parent did not die first."""
+    (``prctl(PR_SET_PDEATHSIG)``, Linux), checking that the parent did not die first, and
+    gives it ``signal_mask`` (the parent blocks signals while it starts the child)."""
     import ctypes
     import signal
 
@@ -246,6 +247,8 @@ def _die_with_parent(parent: int) -> Callable[[], None]:
         prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
         if os.getppid() != parent:  # the parent died before the prctl: the signal is lost
             os._exit(1)
+        if signal_mask is not None:
+            signal.pthread_sigmask(signal.SIG_SETMASK, signal_mask)
 
     return preexec
 
@@ -255,14 +258,23 @@ def _run_jvm(files: list, command: Sequence[str], stderr=None, **kwargs) -> byte
     files, writes no perf-data file (``-XX:-UsePerfData``: /tmp/hsperfdata_*), runs in
     its own session (Ctrl-C reaches this process, which kills it) and dies with this
     process (PR_SET_PDEATHSIG).  Any exception here (KeyboardInterrupt included) kills
-    and reaps it first."""
+    and reaps it first.  SIGINT and SIGTERM wait while it starts: one that came while
+    ``Popen`` waited for the exec left the JVM running with no ``proc`` to kill (seen once,
+    ``make test`` on a loaded machine: the interrupted ``kb add`` had not ended after 30 s)."""
+    import signal
     import subprocess
 
     command = [command[0], "-XX:-UsePerfData", *command[1:]]
-    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=stderr, stdin=subprocess.DEVNULL,
-                            pass_fds=[f.fd for f in files], start_new_session=True,
-                            preexec_fn=_die_with_parent(os.getpid()))
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
     try:
+        proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=stderr, stdin=subprocess.DEVNULL,
+                                pass_fds=[f.fd for f in files], start_new_session=True,
+                                preexec_fn=_die_with_parent(os.getpid(), mask))
+    except BaseException:
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+        raise
+    try:
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)  # a signal that came meanwhile is raised here
         output, _ = proc.communicate()
     except BaseException:
         proc.kill()
