@@ -259,8 +259,7 @@ def _run_jvm(files: list, command: Sequence[str], stderr=None, **kwargs) -> byte
     its own session (Ctrl-C reaches this process, which kills it) and dies with this
     process (PR_SET_PDEATHSIG).  Any exception here (KeyboardInterrupt included) kills
     and reaps it first.  SIGINT and SIGTERM wait while it starts: one that came while
-    ``Popen`` waited for the exec left the JVM running with no ``proc`` to kill (seen once,
-    ``make test`` on a loaded machine: the interrupted ``kb add`` had not ended after 30 s)."""
+    ``Popen`` waited for the exec would leave the JVM running with no ``proc`` to kill."""
     import signal
     import subprocess
 

@@ -491,11 +491,22 @@ def _wait_for(condition, timeout: float) -> bool:
 def _kb_add_with_hermit_running(tmp_path: Path):
     """Start ``robohow kb add`` on an empty reasoner cache, with a private TMPDIR; return
     the process and its JVM's pid once HermiT runs."""
+    import signal
+
     env = dict(os.environ, ROBOHOW_CACHE_DIR=str(tmp_path / "cache"), TMPDIR=str(tmp_path / "tmp"))
     (tmp_path / "tmp").mkdir()
+
+    def as_from_a_terminal() -> None:
+        # what a command typed at a terminal gets: Ctrl-C and SIGTERM at their defaults and
+        # not blocked, whatever the test worker's own state (a background job of a
+        # non-interactive shell ignores SIGINT, and so, rightly, does a robohow it starts)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_DFL)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+
     proc = subprocess.Popen([*robohow_cmd(), "kb", "add", str(REPO / "examples" / "bedside_cabinet.yaml"),
                              "--kb", str(tmp_path / "kb")], env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True, preexec_fn=as_from_a_terminal)
     java = []
 
     def jvm_started() -> bool:
@@ -542,7 +553,13 @@ def test_an_interrupted_kb_add_says_so_in_one_line(tmp_path, signame, code, line
     proc, java = _kb_add_with_hermit_running(tmp_path)
     try:
         proc.send_signal(getattr(signal, signame))
-        out, err = proc.communicate(timeout=30)
+        try:
+            out, err = proc.communicate(timeout=30)
+        except subprocess.TimeoutExpired:
+            status = Path(f"/proc/{proc.pid}/status").read_text()
+            proc.kill()
+            pytest.fail("kb add did not end 30 s after " + signame + ": "
+                        + " ".join(line for line in status.splitlines() if line.startswith(("State", "Sig"))))
         assert _wait_for(lambda: not _alive(java), 10), "the JVM outlived the interrupted kb add"
     finally:
         if _alive(java):
